@@ -1,0 +1,139 @@
+"""FMI glue shared by every FMU of the project (pythonfmu adapter base class).
+
+It declares variables with units and descriptions, refuses invalid values at the moment the
+host sets them (fmi2Error plus a log message naming the variable and the value), turns model
+errors inside a step into fmi2Error with their message, and completes the modelDescription
+that pythonfmu writes (units, UnitDefinitions, ModelStructure/InitialUnknowns).
+"""
+from __future__ import annotations
+
+import math
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.variables import Boolean, Integer, Real
+
+from auvmslib.parameters import NONNEGATIVE, POSITIVE, REQUIREMENT_TEXT, FINITE
+
+# SI base-unit exponents of every unit the project's FMUs declare (FMI 2.0 BaseUnit).
+UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
+    "1": {},
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "s": {"s": 1},
+    "1/s": {"s": -1},
+    "1/s2": {"s": -2},
+    "kg": {"kg": 1},
+    "kg/s": {"kg": 1, "s": -1},
+    "kg/m": {"kg": 1, "m": -1},
+    "kg/m3": {"kg": 1, "m": -3},
+    "kg.m2": {"kg": 1, "m": 2},
+    "kg.m2/s": {"kg": 1, "m": 2, "s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "J": {"kg": 1, "m": 2, "s": -2},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "N/(m.s)": {"kg": 1, "s": -3},
+}
+
+
+class InvalidValue(ValueError):
+    """A value the host set that the FMU refuses."""
+
+
+class AuvmsSlave(Fmi2Slave):
+    """Base of the project's FMUs: declare() variables, implement step(t, h)."""
+
+    author = "AUVMS co-simulation project"
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.values: dict[str, float | int | bool] = {}
+        self.units: dict[str, str] = {}
+
+    # -- declaring variables ---------------------------------------------------------------
+    def declare(self, name: str, causality: Fmi2Causality, start, unit: str = "",
+                description: str = "", requirement: str = FINITE) -> None:
+        """Register a Real, Integer or Boolean (by the type of `start`) stored in self.values."""
+        if unit and unit not in UNIT_DEFINITIONS:
+            raise KeyError(f"unit {unit!r} of {name} has no definition in UNIT_DEFINITIONS")
+        variability = None
+        if causality == Fmi2Causality.parameter:
+            variability = Fmi2Variability.fixed
+        elif isinstance(start, (bool, int)) and causality == Fmi2Causality.output:
+            variability = Fmi2Variability.discrete
+        kind = Boolean if isinstance(start, bool) else Integer if isinstance(start, int) else Real
+        self.values[name] = start
+        if unit:
+            self.units[name] = unit
+        setter = None
+        if causality != Fmi2Causality.output:
+            def setter(value, name=name, kind=kind):
+                self.values[name] = self._checked(name, value, kind, requirement)
+        declared_start = None if causality == Fmi2Causality.output else start
+        self.register_variable(kind(name, causality=causality, variability=variability,
+                                    description=description or None, start=declared_start,
+                                    getter=lambda name=name: self.values[name], setter=setter))
+
+    def _checked(self, name: str, value, kind, requirement: str):
+        if kind is Boolean:
+            return bool(value)
+        if kind is Integer:
+            return int(value)
+        value = float(value)
+        ok = math.isfinite(value) and (requirement == FINITE
+                                       or (requirement == POSITIVE and value > 0)
+                                       or (requirement == NONNEGATIVE and value >= 0))
+        if not ok:
+            self.fail(f"{name} = {value!r} refused: it must be {REQUIREMENT_TEXT[requirement]}")
+        return value
+
+    def fail(self, message: str):
+        """Log `message` as an error and raise, which the FMU reports as fmi2Error."""
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        raise InvalidValue(message)
+
+    # -- stepping --------------------------------------------------------------------------
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if not (math.isfinite(step_size) and step_size > 0):
+            self.fail(f"communication step {step_size!r} refused: it must be a finite number > 0")
+        try:
+            self.step(current_time, step_size)
+        except (ValueError, RuntimeError) as error:  # model errors carry their own message
+            self.fail(str(error))
+        return True
+
+    def step(self, current_time: float, step_size: float) -> None:
+        raise NotImplementedError
+
+    # -- modelDescription completion -------------------------------------------------------
+    def to_xml(self, model_options=dict()) -> Element:
+        root = super().to_xml(model_options)
+        used_units = sorted(set(self.units.values()))
+        if used_units:
+            definitions = Element("UnitDefinitions")
+            for unit in used_units:
+                node = SubElement(definitions, "Unit", name=unit)
+                SubElement(node, "BaseUnit", {k: str(v) for k, v in UNIT_DEFINITIONS[unit].items()})
+            root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
+        outputs = []
+        for index, node in enumerate(root.find("ModelVariables"), start=1):
+            unit = self.units.get(node.get("name"))
+            if unit:
+                node.find("Real").set("unit", unit)
+            if node.get("causality") == "output":
+                outputs.append(index)
+        structure = root.find("ModelStructure")
+        if outputs:
+            initial = SubElement(structure, "InitialUnknowns")
+            for index in outputs:
+                SubElement(initial, "Unknown", index=str(index))
+        return root

@@ -1,0 +1,241 @@
+"""The AUVMS plant: rigid-body and fluid dynamics, actuators, sensors, noise, integration.
+
+State (26 values): q (5), qd (5), thruster forces (4), joint torques (2), sensor filter
+states (10) of the measured quantities (x, y, psi, u, v, r, q1, q2, dq1, dq2). One classic
+RK4 integrates all of them together, with sub-steps no longer than h_max and short enough that
+no body turns more than max_turn_per_substep in one sub-step; so any communication step a
+master chooses is integrated alike. Actuator commands are held over a step; each actuator
+is a first-order lag towards its saturated command. Sensor noise is drawn once per sensor
+sample (at t = k sensor_period) from a generator seeded by noise_seed and held until the next
+sample, so the noise sequence does not depend on the communication step.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .dynamics import N_THRUSTERS, AuvmsDynamics, end_effector, end_effector_jacobian
+from .parameters import NONNEGATIVE, PlantParameters, check_value, param_field, \
+    validate_parameters
+
+N_JOINTS = 2
+MEASURED = ("x", "y", "psi", "u", "v", "r", "q1", "q2", "dq1", "dq2")
+N_MEASURED = len(MEASURED)
+
+# Layout of the integrated state vector.
+Q = slice(0, 5)
+QD = slice(5, 10)
+THRUST = slice(10, 14)
+TORQUE = slice(14, 16)
+SENSOR = slice(16, 26)
+STATE_SIZE = 26
+STATE_NAMES = (("x", "y", "psi", "q1", "q2", "xdot", "ydot", "r", "dq1", "dq2")
+               + tuple(f"thrust_{i}" for i in range(1, 5)) + ("tau_1", "tau_2")
+               + tuple(f"sensor_{name}" for name in MEASURED))
+
+
+class SimulationError(RuntimeError):
+    """The integration produced a non-finite state; the message says when."""
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """Scenario settings of the plant: environment, noise and initial state."""
+
+    hydrodynamics: bool = param_field(True, "", "false: no added mass, no damping, no current "
+                                      "(rigid bodies in vacuum)")
+    current_x: float = param_field(0.0, "m/s", "constant irrotational current, inertial x")
+    current_y: float = param_field(0.0, "m/s", "constant irrotational current, inertial y")
+    dist_X: float = param_field(0.0, "N", "constant external disturbance, inertial X force")
+    dist_Y: float = param_field(0.0, "N", "constant external disturbance, inertial Y force")
+    dist_N: float = param_field(0.0, "N.m", "constant external disturbance, yaw moment")
+    dist_tau1: float = param_field(0.0, "N.m", "constant external disturbance, joint 1 torque")
+    dist_tau2: float = param_field(0.0, "N.m", "constant external disturbance, joint 2 torque")
+    noise_enabled: bool = param_field(False, "", "sensor noise on/off")
+    noise_seed: int = param_field(1, "", "seed of the sensor-noise generator")
+    noise_pos_mean: float = param_field(0.0, "m", "mean of the noise on x_m, y_m")
+    noise_pos_std: float = param_field(0.0, "m", "standard deviation of the noise on x_m, y_m",
+                                       NONNEGATIVE)
+    noise_ang_std: float = param_field(0.0, "rad", "standard deviation of the noise on psi_m",
+                                       NONNEGATIVE)
+    noise_vel_std: float = param_field(0.0, "m/s", "standard deviation of the noise on u_m, v_m",
+                                       NONNEGATIVE)
+    noise_rate_std: float = param_field(0.0, "rad/s", "standard deviation of the noise on r_m",
+                                        NONNEGATIVE)
+    noise_joint_std: float = param_field(0.0, "rad", "standard deviation of the noise on q1_m, "
+                                         "q2_m", NONNEGATIVE)
+    noise_joint_rate_std: float = param_field(0.0, "rad/s", "standard deviation of the noise on "
+                                              "dq1_m, dq2_m", NONNEGATIVE)
+    x0: float = param_field(1.5669872981077808, "m", "initial vehicle x")
+    y0: float = param_field(-0.15, "m", "initial vehicle y")
+    psi0: float = param_field(0.0, "rad", "initial yaw")
+    q1_0: float = param_field(math.radians(30.0), "rad", "initial joint 1 angle")
+    q2_0: float = param_field(math.radians(60.0), "rad", "initial joint 2 angle")
+    u0: float = param_field(0.0, "m/s", "initial surge velocity")
+    v0: float = param_field(0.0, "m/s", "initial sway velocity")
+    r0: float = param_field(0.0, "rad/s", "initial yaw rate")
+    dq1_0: float = param_field(0.0, "rad/s", "initial joint 1 rate")
+    dq2_0: float = param_field(0.0, "rad/s", "initial joint 2 rate")
+
+    def validate(self) -> "PlantSettings":
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type in ("float", float):
+                check_value(f.name, value, f.metadata["requirement"])
+        return self
+
+    @property
+    def disturbance(self) -> np.ndarray:
+        return np.array([self.dist_X, self.dist_Y, self.dist_N, self.dist_tau1, self.dist_tau2])
+
+    @property
+    def noise_mean(self) -> np.ndarray:
+        return np.array([self.noise_pos_mean, self.noise_pos_mean] + [0.0] * 8)
+
+    @property
+    def noise_std(self) -> np.ndarray:
+        return np.array([self.noise_pos_std, self.noise_pos_std, self.noise_ang_std,
+                         self.noise_vel_std, self.noise_vel_std, self.noise_rate_std,
+                         self.noise_joint_std, self.noise_joint_std,
+                         self.noise_joint_rate_std, self.noise_joint_rate_std])
+
+
+class SensorNoise:
+    """Gaussian noise, one draw of all channels per sensor sample, held between samples."""
+
+    def __init__(self, seed: int, period: float, mean: np.ndarray, std: np.ndarray,
+                 enabled: bool):
+        self.period, self.mean, self.std, self.enabled = period, mean, std, enabled
+        self.rng = np.random.Generator(np.random.PCG64(seed))
+        self.sample_index = -1
+        self.value = np.zeros(N_MEASURED)
+
+    def at(self, t: float) -> np.ndarray:
+        """The noise held at time t: that of sample floor(t / period)."""
+        if not self.enabled:
+            return self.value
+        index = math.floor(t / self.period + 1e-9)
+        while self.sample_index < index:
+            self.value = self.mean + self.std * self.rng.standard_normal(N_MEASURED)
+            self.sample_index += 1
+        return self.value
+
+
+def measured_quantities(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """(x, y, psi, u, v, r, q1, q2, dq1, dq2): the quantities the sensors measure."""
+    c, s = math.cos(q[2]), math.sin(q[2])
+    return np.array([q[0], q[1], q[2], c * qd[0] + s * qd[1], -s * qd[0] + c * qd[1], qd[2],
+                     q[3], q[4], qd[3], qd[4]])
+
+
+class AuvmsPlantModel:
+    """The plant as a stepped system: set commands, step, read outputs."""
+
+    def __init__(self, params: PlantParameters = PlantParameters(),
+                 settings: PlantSettings = PlantSettings()):
+        self.params = validate_parameters(params)
+        self.settings = settings.validate()
+        self.dynamics = AuvmsDynamics(params, settings.hydrodynamics)
+        self.current = (np.array([settings.current_x, settings.current_y])
+                        if settings.hydrodynamics else np.zeros(2))
+        self.disturbance = settings.disturbance
+        self.noise = SensorNoise(settings.noise_seed, params.sensor_period, settings.noise_mean,
+                                 settings.noise_std, settings.noise_enabled)
+        self.thrust_cmd = np.zeros(N_THRUSTERS)
+        self.torque_cmd = np.zeros(N_JOINTS)
+        self.time = 0.0
+        self.state = self.initial_state()
+
+    def initial_state(self) -> np.ndarray:
+        s = self.settings
+        q = np.array([s.x0, s.y0, s.psi0, s.q1_0, s.q2_0])
+        c, sn = math.cos(s.psi0), math.sin(s.psi0)
+        qd = np.array([c * s.u0 - sn * s.v0, sn * s.u0 + c * s.v0, s.r0, s.dq1_0, s.dq2_0])
+        state = np.zeros(STATE_SIZE)
+        state[Q], state[QD] = q, qd
+        state[SENSOR] = measured_quantities(q, qd)  # sensors settled at the start
+        return state
+
+    def set_commands(self, thrust_cmd, torque_cmd) -> None:
+        """Commanded thruster forces (4) and joint torques (2), held until the next call."""
+        self.thrust_cmd = np.clip(np.asarray(thrust_cmd, float), -self.params.thrust_max,
+                                  self.params.thrust_max)
+        self.torque_cmd = np.clip(np.asarray(torque_cmd, float), -self.params.torque_max,
+                                  self.params.torque_max)
+
+    # -- right-hand side -------------------------------------------------------------------
+    def _lag(self, target: np.ndarray, value: np.ndarray, time_constant: float) -> np.ndarray:
+        return (target - value) / time_constant if time_constant > 0 else np.zeros_like(value)
+
+    def _actuator_outputs(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Actual thrust and torque: the lag states, or the commands if a lag is zero."""
+        p = self.params
+        thrust = state[THRUST] if p.T_thruster > 0 else self.thrust_cmd
+        torque = state[TORQUE] if p.T_motor > 0 else self.torque_cmd
+        return thrust, torque
+
+    def derivatives(self, state: np.ndarray) -> np.ndarray:
+        p = self.params
+        q, qd = state[Q], state[QD]
+        thrust, torque = self._actuator_outputs(state)
+        tau = self.dynamics.thrust_to_generalized(q, thrust) + self.disturbance
+        tau[3:] += torque
+        dx = np.empty(STATE_SIZE)
+        dx[Q] = qd
+        dx[QD] = self.dynamics.accelerations(q, qd, tau, self.current)
+        dx[THRUST] = self._lag(self.thrust_cmd, state[THRUST], p.T_thruster)
+        dx[TORQUE] = self._lag(self.torque_cmd, state[TORQUE], p.T_motor)
+        dx[SENSOR] = self._lag(measured_quantities(q, qd), state[SENSOR], p.T_sensor)
+        return dx
+
+    # -- integration -----------------------------------------------------------------------
+    def substeps(self, step: float) -> int:
+        """Number of equal RK4 sub-steps for a communication step."""
+        p = self.params
+        qd = self.state[QD]
+        fastest = max(abs(qd[2]), abs(qd[2] + qd[3]), abs(qd[2] + qd[3] + qd[4]))
+        return max(1, math.ceil(step / p.h_max - 1e-9),
+                   math.ceil(fastest * step / p.max_turn_per_substep - 1e-9))
+
+    def step(self, step: float) -> None:
+        """Advance the state by `step` seconds with the commands held."""
+        n = self.substeps(step)
+        h = step / n
+        x = self.state
+        f = self.derivatives
+        for _ in range(n):
+            k1 = f(x)
+            k2 = f(x + 0.5 * h * k1)
+            k3 = f(x + 0.5 * h * k2)
+            k4 = f(x + h * k3)
+            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if not np.isfinite(x).all():
+            bad = [STATE_NAMES[i] for i in np.flatnonzero(~np.isfinite(x))][:3]
+            raise SimulationError(f"the plant state became non-finite during the step from "
+                                  f"t = {self.time:.6g} s to t = {self.time + step:.6g} s "
+                                  f"(first bad entries: {', '.join(bad)})")
+        self.state = x
+        self.time += step
+
+    # -- outputs ---------------------------------------------------------------------------
+    def true_measured(self) -> np.ndarray:
+        """The true values of the measured quantities."""
+        return measured_quantities(self.state[Q], self.state[QD])
+
+    def measured(self) -> np.ndarray:
+        """What the sensors report now: filtered quantities plus the held noise sample."""
+        sensed = self.state[SENSOR] if self.params.T_sensor > 0 else self.true_measured()
+        return sensed + self.noise.at(self.time)
+
+    def end_effector(self) -> tuple[np.ndarray, np.ndarray]:
+        """True end-effector position and velocity."""
+        q, qd = self.state[Q], self.state[QD]
+        return (end_effector(self.params, q), end_effector_jacobian(self.params, q) @ qd)
+
+    def actuator_outputs(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._actuator_outputs(self.state)
+
+    def kinetic_energy(self) -> float:
+        return self.dynamics.kinetic_energy(self.state[Q], self.state[QD], self.current)
