@@ -289,12 +289,16 @@ class AuvmsDynamics:
             qd_r[:2] -= current
         return qd_r
 
+    def mass_and_bias(self, q: np.ndarray, qd_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(M(q), n(q, qd_r)) from one evaluation of the body terms."""
+        jac, nu, h = self.body_terms(q, qd_r)
+        mass = jac.T @ (self.m_total.reshape(9, 1) * jac)
+        return mass, jac.T @ (h + self.body_damping(nu)) + self.restoring_vector(q)
+
     def accelerations(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
                       current: np.ndarray) -> np.ndarray:
         """qdd from M(q) qdd = tau - n(q, qd_r)."""
-        jac, nu, h = self.body_terms(q, self.relative_velocity(qd, current))
-        mass = jac.T @ (self.m_total.reshape(9, 1) * jac)
-        bias = jac.T @ (h + self.body_damping(nu)) + self.restoring_vector(q)
+        mass, bias = self.mass_and_bias(q, self.relative_velocity(qd, current))
         return np.linalg.solve(mass, tau - bias)
 
     def kinetic_energy(self, q: np.ndarray, qd: np.ndarray, current: np.ndarray) -> float:

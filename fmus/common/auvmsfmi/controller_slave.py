@@ -1,0 +1,82 @@
+"""Adapter base of the four controller FMUs: the identical interface of interfaces.md.
+
+A concrete controller FMU only names its control law (`law`, a class of
+auvmslib.controllers with a `Settings` dataclass whose fields become its own parameters).
+"""
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+from pythonfmu import Fmi2Causality
+from pythonfmu.default_experiment import DefaultExperiment
+
+from auvmsfmi.slave import AuvmsSlave
+from auvmslib.control import NOMINAL_MODEL_PARAMETERS, TaskControlSettings, \
+    TaskSpaceController, nominal_parameters
+from auvmslib.controllers import TaskController
+from auvmslib.parameters import ParameterError, PlantParameters
+
+DESIRED_INPUTS = (("xd", "m", "desired end-effector x"), ("yd", "m", "desired end-effector y"),
+                  ("vxd", "m/s", "desired end-effector x velocity"),
+                  ("vyd", "m/s", "desired end-effector y velocity"),
+                  ("axd", "m/s2", "desired end-effector x acceleration"),
+                  ("ayd", "m/s2", "desired end-effector y acceleration"))
+MEASURED_INPUTS = (("x_m", "m", "measured vehicle x"), ("y_m", "m", "measured vehicle y"),
+                   ("psi_m", "rad", "measured yaw"), ("u_m", "m/s", "measured surge velocity"),
+                   ("v_m", "m/s", "measured sway velocity"), ("r_m", "rad/s", "measured yaw rate"),
+                   ("q1_m", "rad", "measured joint 1 angle"), ("q2_m", "rad", "measured joint 2 angle"),
+                   ("dq1_m", "rad/s", "measured joint 1 rate"),
+                   ("dq2_m", "rad/s", "measured joint 2 rate"))
+OUTPUTS = (tuple((f"thrust_cmd_{i}", "N", f"commanded force of thruster T{i}") for i in range(1, 5))
+           + (("tau_cmd_1", "N.m", "commanded torque of joint motor 1"),
+              ("tau_cmd_2", "N.m", "commanded torque of joint motor 2"),
+              ("fx_task", "N", "task-space control force tau_ct, x"),
+              ("fy_task", "N", "task-space control force tau_ct, y"),
+              ("ee_x_m", "m", "end-effector x computed from the measured state"),
+              ("ee_y_m", "m", "end-effector y computed from the measured state"),
+              ("dist_est_x", "N", "estimated lumped disturbance, x (RSIFLC; 0 elsewhere)"),
+              ("dist_est_y", "N", "estimated lumped disturbance, y (RSIFLC; 0 elsewhere)")))
+
+
+class TaskControllerSlave(AuvmsSlave):
+    """Task-space controller FMU: trajectory and measured plant state in, commands out."""
+
+    law = None  # set by each controller FMU
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=180.0, step_size=0.01)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        inp, out, par = Fmi2Causality.input, Fmi2Causality.output, Fmi2Causality.parameter
+        for name, unit, meaning in DESIRED_INPUTS + MEASURED_INPUTS:
+            self.declare(name, inp, 0.0, unit, meaning)
+        for name, unit, meaning in OUTPUTS:
+            self.declare(name, out, 0.0, unit, meaning)
+        plant_fields = {f.name: f for f in fields(PlantParameters)}
+        for f in (list(fields(self.law.Settings)) + list(fields(TaskControlSettings))
+                  + [plant_fields[name] for name in NOMINAL_MODEL_PARAMETERS]):
+            description = f.metadata["description"]
+            if f.name in plant_fields:
+                description = f"nominal model: {description}"
+            self.declare(f.name, par, f.default, f.metadata["unit"], description,
+                         f.metadata["requirement"])
+        self.controller = None
+
+    def exit_initialization_mode(self):
+        def pick(cls):
+            return cls(**{f.name: self.values[f.name] for f in fields(cls)})
+        try:
+            machinery = TaskSpaceController(nominal_parameters(self.values),
+                                            pick(TaskControlSettings))
+            self.controller = TaskController(self.law(pick(self.law.Settings)), machinery)
+        except ParameterError as error:
+            self.fail(str(error))
+
+    def step(self, current_time, step_size):
+        v = self.values
+        desired = np.array([v[name] for name, _, _ in DESIRED_INPUTS])
+        measured = np.array([v[name] for name, _, _ in MEASURED_INPUTS])
+        out = self.controller.step(desired, measured, step_size)
+        values = (*out.thrust, *out.torque, *out.task_force, *out.ee_measured, *out.dist_est)
+        for (name, _, _), value in zip(OUTPUTS, values):
+            v[name] = float(value)

@@ -1,0 +1,182 @@
+"""The four task-space control laws: RSIFLC, CFLC, SMC and PID (paper eqs. 35-36, 49-51).
+
+Each law maps the TaskState of auvmslib.control to the task force tau_ct and keeps its own
+internal states (integrals, disturbance estimator), advanced by one explicit Euler step of the
+communication step after the force is computed: the controllers are discrete-time. Internal
+states are plain arrays in `state` so that a host can save and restore them.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .control import TaskState
+from .fuzzy import cflc_output, siflc_u
+from .parameters import NONNEGATIVE, POSITIVE, check_value, param_field
+
+
+def _validate(settings):
+    for f in fields(settings):
+        value = getattr(settings, f.name)
+        if f.type in ("float", float):
+            check_value(f.name, value, f.metadata["requirement"])
+    return settings
+
+
+@dataclass(frozen=True)
+class RsiflcSettings:
+    Kc: float = param_field(5.0, "N", "SIFLC output gain (Kc = Kc I2)", POSITIVE)
+    Lambda: float = param_field(5.0, "1/s", "feed-forward and sliding-variable gain (Lambda I2)",
+                                POSITIVE)
+    Gamma: float = param_field(2.0, "kg/s", "disturbance-estimator gain (Gamma I2)", POSITIVE)
+    chi: float = param_field(1.0, "1", "slope of the SIFLC switching line on normalized inputs",
+                             POSITIVE)
+    k1: float = param_field(1.0, "1", "SIFLC input normalization scale (s -> ds)", POSITIVE)
+    k2: float = param_field(1.0, "1", "SIFLC output scale", POSITIVE)
+
+
+class RsiflcLaw:
+    """Robust single-input fuzzy logic control, eqs. (24), (27), (35), (36), with the
+    disturbance estimator corrected as in paper-notes.md so that
+    d(taudis_hat)/dt = Gamma M_mu^-1 (tau_dis - taudis_hat)."""
+
+    Settings = RsiflcSettings
+
+    def __init__(self, settings: RsiflcSettings = RsiflcSettings()):
+        self.settings = _validate(settings)
+        self.state = {"integral_e": np.zeros(2), "upsilon": np.zeros(2)}
+
+    def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
+        """(tau_ct, taudis_hat); then advances the internal states by `step`."""
+        k = self.settings
+        integral, upsilon = self.state["integral_e"], self.state["upsilon"]
+        lam = k.Lambda
+        # The augmented sliding variable (24) takes the place of edot + chi e in the signed
+        # distance (19); normalized by k1, looked up in Table III, scaled back by k2.
+        sliding = ts.edot + 2 * lam * ts.e + lam**2 * integral
+        u_siflc = k.k2 * siflc_u(k.k1 * sliding / math.sqrt(1 + k.chi**2))
+        mudd_r = ts.mudd_d + 2 * lam * ts.edot + lam**2 * ts.e
+        dist_hat = upsilon + k.Gamma * ts.mud
+        force = ts.M_mu @ mudd_r - k.Kc * u_siflc - dist_hat + ts.H
+        minv = np.linalg.inv(ts.M_mu)
+        upsilon_dot = (-k.Gamma * (minv @ (force + upsilon + k.Gamma * ts.mud - ts.H))
+                       + minv @ u_siflc)
+        self.state = {"integral_e": integral + step * ts.e, "upsilon": upsilon + step * upsilon_dot}
+        return force, dist_hat
+
+
+@dataclass(frozen=True)
+class CflcSettings:
+    Kc: float = param_field(5.0, "N", "output gain: tau_ct = Kc U_CFLC (Kc I2)", POSITIVE)
+    e_scale: float = param_field(0.1, "m", "position error mapped to the input range [-1, 1]",
+                                 POSITIVE)
+    edot_scale: float = param_field(0.1, "m/s", "velocity error mapped to the input range",
+                                    POSITIVE)
+
+
+class CflcLaw:
+    """Conventional two-input fuzzy controller per task axis, eq. (49)."""
+
+    Settings = CflcSettings
+
+    def __init__(self, settings: CflcSettings = CflcSettings()):
+        self.settings = _validate(settings)
+        self.state = {}
+
+    def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
+        k = self.settings
+        e_n = np.clip(ts.e / k.e_scale, -1.0, 1.0)
+        edot_n = np.clip(ts.edot / k.edot_scale, -1.0, 1.0)
+        u = np.array([cflc_output(e_n[i], edot_n[i]) for i in range(2)])
+        return k.Kc * u, np.zeros(2)
+
+
+@dataclass(frozen=True)
+class SmcSettings:
+    Ks1: float = param_field(2.0, "1/s", "SMC linear gain (Ks1 I2)", NONNEGATIVE)
+    Ks2: float = param_field(3.0, "m/s2", "SMC switching gain (Ks2 I2)", NONNEGATIVE)
+    sliding_lambda: float = param_field(1.0, "1/s", "sliding-surface slope lambda in "
+                                        "sigma = edot + lambda e", POSITIVE)
+    boundary_layer: float = param_field(0.0, "m/s", "boundary-layer width phi; 0 gives the "
+                                        "paper's pure sign(sigma)", NONNEGATIVE)
+
+
+class SmcLaw:
+    """Sliding-mode control, eq. (51), with an optional boundary layer."""
+
+    Settings = SmcSettings
+
+    def __init__(self, settings: SmcSettings = SmcSettings()):
+        self.settings = _validate(settings)
+        self.state = {}
+
+    def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
+        k = self.settings
+        sigma = ts.edot + k.sliding_lambda * ts.e
+        switching = (np.sign(sigma) if k.boundary_layer == 0
+                     else np.clip(sigma / k.boundary_layer, -1.0, 1.0))
+        force = ts.M_mu @ (ts.mudd_d + k.Ks1 * sigma + k.Ks2 * switching) + ts.H
+        return force, np.zeros(2)
+
+
+@dataclass(frozen=True)
+class PidSettings:
+    KP: float = param_field(2.5, "N/m", "proportional gain", NONNEGATIVE)
+    KI: float = param_field(3.5, "N/(m.s)", "integral gain", NONNEGATIVE)
+    KD: float = param_field(1.0, "N.s/m", "derivative gain", NONNEGATIVE)
+    force_limit: float = param_field(0.0, "N", "task-force limit per axis; 0: unlimited (the "
+                                     "paper's plain form)", NONNEGATIVE)
+    anti_windup: bool = param_field(False, "", "stop integrating while the force limit is "
+                                    "active and the error would deepen it")
+
+
+class PidLaw:
+    """PID per task axis, eq. (50); optional force limit with conditional-integration
+    anti-windup."""
+
+    Settings = PidSettings
+
+    def __init__(self, settings: PidSettings = PidSettings()):
+        self.settings = _validate(settings)
+        self.state = {"integral_e": np.zeros(2)}
+
+    def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
+        k = self.settings
+        integral = self.state["integral_e"]
+        force = k.KP * ts.e + k.KI * integral + k.KD * ts.edot
+        integrate = np.ones(2, bool)
+        if k.force_limit > 0:
+            saturated = np.abs(force) > k.force_limit
+            if k.anti_windup:
+                integrate = ~(saturated & (np.sign(ts.e) == np.sign(force)))
+            force = np.clip(force, -k.force_limit, k.force_limit)
+        self.state = {"integral_e": integral + step * ts.e * integrate}
+        return force, np.zeros(2)
+
+
+LAWS = {"rsiflc": RsiflcLaw, "cflc": CflcLaw, "smc": SmcLaw, "pid": PidLaw}
+
+
+@dataclass
+class ControllerOutput:
+    thrust: np.ndarray     # thruster commands T1..T4 [N]
+    torque: np.ndarray     # joint torque commands [N m]
+    task_force: np.ndarray  # tau_ct [N]
+    ee_measured: np.ndarray  # end-effector position from the measured state [m]
+    dist_est: np.ndarray   # estimated lumped disturbance [N] (RSIFLC; zeros elsewhere)
+
+
+class TaskController:
+    """A control law on the shared task-space machinery: one discrete-time controller."""
+
+    def __init__(self, law, machinery):
+        self.law, self.machinery = law, machinery
+
+    def step(self, desired: np.ndarray, measured: np.ndarray, step: float) -> ControllerOutput:
+        """Commands from the inputs at the start of a step; advances the law's states."""
+        task_state, terms = self.machinery.task_state(desired, measured)
+        force, dist_est = self.law.task_force(task_state, step)
+        command = self.machinery.command(force, desired, task_state, terms)
+        return ControllerOutput(command.thrust, command.torque, force, task_state.mu, dist_est)

@@ -1,0 +1,8 @@
+"""PidController FMU: PID task-space controller (thin adapter; the law is auvmslib.controllers.PidLaw)."""
+from auvmsfmi.controller_slave import TaskControllerSlave
+from auvmslib.controllers import PidLaw
+
+
+class PidController(TaskControllerSlave):
+    description = "PID task-space controller of the planar AUVMS end effector (Londhe et al. 2016, eq. 50)"
+    law = PidLaw
