@@ -174,6 +174,17 @@ class TaskController:
     def __init__(self, law, machinery):
         self.law, self.machinery = law, machinery
 
+    def get_state(self) -> dict[str, np.ndarray]:
+        """The law's internal states (copies), for saving and restoring."""
+        return {name: value.copy() for name, value in self.law.state.items()}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        expected = set(self.law.state)
+        if set(state) != expected:
+            raise ValueError(f"controller state must have exactly the entries {sorted(expected)}, "
+                             f"got {sorted(state)}")
+        self.law.state = {name: np.array(value, float) for name, value in state.items()}
+
     def step(self, desired: np.ndarray, measured: np.ndarray, step: float) -> ControllerOutput:
         """Commands from the inputs at the start of a step; advances the law's states."""
         task_state, terms = self.machinery.task_state(desired, measured)
