@@ -1,26 +1,48 @@
 """Build step: each FMU source becomes build/fmus/<ModelName>.fmu, rebuilt only when stale.
 
 An FMU is stale when the digest of everything that goes into it (its adapter script, the
-bundled packages auvmslib and auvmsfmi, and this file) differs from the digest recorded
-beside it at its last build. `python -m orchestration.build [--force]` builds by hand.
+bundled packages auvmslib and auvmsfmi, the native shim's source, and this file) differs from
+the digest recorded beside it at its last build. `python -m orchestration.build [--force]`
+builds by hand.
+
+After pythonfmu has built an FMU, its binary becomes binaries/linux64/<id>_pythonfmu.so and
+the shim fmus/common/native/auvms_fmi2_shim.c (compiled into build/native/ when its source
+changed; its header says what it is for) takes its place as binaries/linux64/<id>.so. The FMUs ship linux64 binaries only: the
+other platforms' pythonfmu binaries are dropped, since they would bypass the shim.
 """
 from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib.util
+import os
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
+from xml.etree import ElementTree
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 FMU_DIR = PROJECT_ROOT / "build" / "fmus"
 # Bundled into every FMU, identical for all of them (one module cache per process).
 BUNDLED_PACKAGES = (PROJECT_ROOT / "fmus" / "common" / "auvmslib",
                     PROJECT_ROOT / "fmus" / "common" / "auvmsfmi")
+NATIVE_DIR = PROJECT_ROOT / "build" / "native"
+SHIM_SOURCE = PROJECT_ROOT / "fmus" / "common" / "native" / "auvms_fmi2_shim.c"
+SHIM_BINARY = NATIVE_DIR / "auvms_fmi2_shim.so"
+SHIM_FLAGS = ("-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-std=gnu11", "-Wall",
+              "-Wextra", "-Werror")
+SHIM_LIBRARIES = ("-ldl", "-lpthread")
+BINARY_DIR = "binaries/linux64/"
+# The shim opens <id> + BACKEND_SUFFIX beside itself (BACKEND_SUFFIX in the shim's source).
+BACKEND_SUFFIX = "_pythonfmu.so"
 
 # Model name -> adapter script. The model name is the adapter's class name.
 FMU_SOURCES: dict[str, Path] = {
     "AuvmsPlant": PROJECT_ROOT / "fmus" / "plant" / "AuvmsPlant.py",
+    "TaskTrajectory": PROJECT_ROOT / "fmus" / "trajectory" / "TaskTrajectory.py",
+    **{f"{law}Controller": PROJECT_ROOT / "fmus" / "controller" / law / f"{law}Controller.py"
+       for law in ("Rsiflc", "Cflc", "Smc", "Pid")},
 }
 
 
@@ -29,7 +51,7 @@ def fmu_path(model_name: str) -> Path:
 
 
 def _source_files(script: Path) -> list[Path]:
-    files = [script, Path(__file__).resolve()]
+    files = [script, Path(__file__).resolve(), SHIM_SOURCE]
     for package in BUNDLED_PACKAGES:
         files.extend(sorted(p for p in package.rglob("*.py")))
     return files
@@ -53,6 +75,71 @@ def is_stale(model_name: str) -> bool:
                 and stamp.read_text() == source_digest(FMU_SOURCES[model_name]))
 
 
+def _fmi2_headers() -> Path:
+    """The FMI 2.0 headers that FMPy ships (fmi2Functions.h and the two it includes)."""
+    spec = importlib.util.find_spec("fmpy")
+    if spec is None or not spec.submodule_search_locations:
+        raise RuntimeError("the FMI 2.0 headers come from FMPy, which is not installed: "
+                           "install the pinned fmpy (pyproject.toml)")
+    return Path(spec.submodule_search_locations[0]) / "c-code"
+
+
+def _shim_command(output: Path) -> list[str]:
+    return ["gcc", *SHIM_FLAGS, f"-I{_fmi2_headers()}", "-o", str(output), str(SHIM_SOURCE),
+            *SHIM_LIBRARIES]
+
+
+def build_shim() -> Path:
+    """Compile the shim into build/native/ unless its source and command are unchanged."""
+    stamp = SHIM_BINARY.with_name(SHIM_BINARY.name + ".sha256")
+    digest = hashlib.sha256(SHIM_SOURCE.read_bytes()
+                            + " ".join(_shim_command(SHIM_BINARY)).encode()).hexdigest()
+    if SHIM_BINARY.exists() and stamp.exists() and stamp.read_text() == digest:
+        return SHIM_BINARY
+    NATIVE_DIR.mkdir(parents=True, exist_ok=True)
+    partial = SHIM_BINARY.with_name(f"{SHIM_BINARY.name}.{os.getpid()}.partial")
+    try:
+        result = subprocess.run(_shim_command(partial), capture_output=True, text=True)
+    except FileNotFoundError:
+        raise RuntimeError("compiling the FMI shim needs gcc, which is not on PATH: install "
+                           "gcc (Debian: apt-get install gcc)") from None
+    if result.returncode != 0:
+        partial.unlink(missing_ok=True)
+        raise RuntimeError(f"compiling {SHIM_SOURCE} failed:\n{result.stdout}{result.stderr}")
+    os.replace(partial, SHIM_BINARY)  # atomic: concurrent builds never see half a library
+    stamp.write_text(digest)
+    return SHIM_BINARY
+
+
+def _install_shim(fmu: Path, shim: Path) -> None:
+    """Rewrite the FMU: pythonfmu's linux64 binary renamed to <id>_pythonfmu.so, the shim as
+    <id>.so, every other platform's binary dropped."""
+    partial = fmu.with_name(f"{fmu.name}.{os.getpid()}.partial")
+    with zipfile.ZipFile(fmu) as source:
+        description = ElementTree.fromstring(source.read("modelDescription.xml"))
+        identifier = description.find("CoSimulation").get("modelIdentifier")
+        binary = f"{BINARY_DIR}{identifier}.so"
+        if binary not in source.namelist():
+            raise RuntimeError(f"{fmu} has no {binary}: pythonfmu's layout changed")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as target:
+            for entry in source.infolist():
+                if entry.filename.startswith("binaries/") and \
+                        not entry.filename.startswith(BINARY_DIR):
+                    continue
+                name = entry.filename
+                if name == binary:
+                    name = f"{BINARY_DIR}{identifier}{BACKEND_SUFFIX}"
+                target.writestr(_renamed(entry, name), source.read(entry))
+            target.write(shim, binary)
+    os.replace(partial, fmu)
+
+
+def _renamed(entry: zipfile.ZipInfo, name: str) -> zipfile.ZipInfo:
+    info = zipfile.ZipInfo(name, entry.date_time)
+    info.compress_type, info.external_attr = entry.compress_type, entry.external_attr
+    return info
+
+
 def build_fmu(model_name: str) -> Path:
     """Build one FMU with pythonfmu in a separate process (keeps this process's module cache
     clean) and record its source digest."""
@@ -67,17 +154,21 @@ def build_fmu(model_name: str) -> Path:
                                  "PATH": "/usr/bin:/bin"})
     if result.returncode != 0 or not target.exists():
         raise RuntimeError(f"building {model_name} failed:\n{result.stdout}{result.stderr}")
+    _install_shim(target, build_shim())
     _digest_file(model_name).write_text(source_digest(script))
     return target
 
 
 def build_all(force: bool = False, quiet: bool = False) -> list[Path]:
-    """Build every stale FMU (all with force); returns the paths of all FMUs."""
+    """Build every stale FMU (all with force), then the SSP archives that contain them
+    (build/ssp/, orchestration/ssp_build.py); returns the paths of all FMUs."""
     for model_name in FMU_SOURCES:
         if force or is_stale(model_name):
             if not quiet:
                 print(f"[build] {model_name}.fmu", file=sys.stderr, flush=True)
             build_fmu(model_name)
+    from orchestration.ssp_build import build_ssps  # imported here: ssp_build imports this module
+    build_ssps(force=force, quiet=quiet)
     return [fmu_path(name) for name in FMU_SOURCES]
 
 

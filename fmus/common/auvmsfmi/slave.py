@@ -4,9 +4,16 @@ It declares variables with units and descriptions, refuses invalid values at the
 host sets them (fmi2Error plus a log message naming the variable and the value), turns model
 errors inside a step into fmi2Error with their message, and completes the modelDescription
 that pythonfmu writes (units, UnitDefinitions, ModelStructure/InitialUnknowns).
+
+How a refusal becomes fmi2Error: pythonfmu reports any Python exception as fmi2Fatal and
+releases the slave object, so a refusal must not leave Python as an exception. Each FMI entry
+point (REFUSABLE_CALLS, also where a subclass overrides one) catches InvalidValue, logs its
+message with status error behind REFUSAL_MARKER and returns normally; the FMU's native front
+binary (fmus/common/native/auvms_fmi2_shim.c) strips the marker and returns fmi2Error.
 """
 from __future__ import annotations
 
+import functools
 import math
 from xml.etree.ElementTree import Element, SubElement
 
@@ -43,8 +50,43 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
 }
 
 
+# Prefix of a refusal's log message; must equal REFUSAL_MARKER in native/auvms_fmi2_shim.c.
+REFUSAL_MARKER = "[auvms-refused] "
+
+# The methods pythonfmu calls for FMI functions that may refuse, and what each returns then.
+REFUSABLE_CALLS: dict[str, object] = {
+    "setup_experiment": None, "enter_initialization_mode": None,
+    "exit_initialization_mode": None, "do_step": True, "terminate": None,
+    "set_real": None, "set_integer": None, "set_boolean": None, "set_string": None,
+}
+
+
 class InvalidValue(ValueError):
     """A value the host set that the FMU refuses."""
+
+
+def _refusing(method, result_when_refused):
+    """`method` as an FMI entry point: an InvalidValue raised in it (outside nested entry
+    points, e.g. super() calls, which let it pass) becomes a logged refusal."""
+    @functools.wraps(method)
+    def entry_point(self, *args, **kwargs):
+        if self._inside_fmi_call:
+            return method(self, *args, **kwargs)
+        self._inside_fmi_call = True
+        try:
+            return method(self, *args, **kwargs)
+        except InvalidValue as refusal:
+            self.log(REFUSAL_MARKER + str(refusal), Fmi2Status.error)
+            return result_when_refused
+        finally:
+            self._inside_fmi_call = False
+    return entry_point
+
+
+def _make_refusable(cls, include_inherited: bool = False) -> None:
+    for name, result in REFUSABLE_CALLS.items():
+        if include_inherited or name in cls.__dict__:
+            setattr(cls, name, _refusing(getattr(cls, name), result))
 
 
 class AuvmsSlave(Fmi2Slave):
@@ -53,6 +95,12 @@ class AuvmsSlave(Fmi2Slave):
     author = "AUVMS co-simulation project"
     license = "MIT"
     version = "0.1.0"
+
+    _inside_fmi_call = False
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        _make_refusable(cls)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -97,8 +145,8 @@ class AuvmsSlave(Fmi2Slave):
         return value
 
     def fail(self, message: str):
-        """Log `message` as an error and raise, which the FMU reports as fmi2Error."""
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        """Refuse the current FMI call: raise InvalidValue, which the FMU reports as
+        fmi2Error with `message` logged (status error, category logStatusError)."""
         raise InvalidValue(message)
 
     # -- stepping --------------------------------------------------------------------------
@@ -107,6 +155,8 @@ class AuvmsSlave(Fmi2Slave):
             self.fail(f"communication step {step_size!r} refused: it must be a finite number > 0")
         try:
             self.step(current_time, step_size)
+        except InvalidValue:
+            raise
         except (ValueError, RuntimeError) as error:  # model errors carry their own message
             self.fail(str(error))
         return True
@@ -137,3 +187,7 @@ class AuvmsSlave(Fmi2Slave):
             for index in outputs:
                 SubElement(initial, "Unknown", index=str(index))
         return root
+
+
+# The base class's entry points, including those it inherits from pythonfmu unchanged.
+_make_refusable(AuvmsSlave, include_inherited=True)

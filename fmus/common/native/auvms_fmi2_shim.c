@@ -1,0 +1,466 @@
+/*
+ * FMI 2.0 Co-Simulation front binary of the project's FMUs.
+ *
+ * orchestration/build.py ships this library as binaries/linux64/<modelIdentifier>.so and
+ * pythonfmu's own binary beside it as <modelIdentifier>_pythonfmu.so (the "backend"). Every
+ * fmi2* call is forwarded to the backend; the shim exists for two reasons:
+ *
+ * 1. Refusals become fmi2Error. pythonfmu turns every Python exception into fmi2Fatal and, in
+ *    doing so, releases the Python slave object, so the instance cannot be used again. Our
+ *    base class (auvmsfmi/slave.py) therefore never lets a refusal escape as an exception: it
+ *    logs the message with status fmi2Error behind REFUSAL_MARKER and returns normally. The
+ *    shim's logger recognises the marker, forwards the message without it, and the call
+ *    returns fmi2Error instead of the backend's fmi2OK. Nothing else is changed: every other
+ *    message passes through with its status and category, and a real fmi2Fatal stays fatal.
+ *
+ * 2. Messages are never lost. pythonfmu drops every message while logging is off, so the shim
+ *    keeps the backend's logging on and applies the host's loggingOn / categories itself.
+ *    Messages with status fmi2Error or fmi2Fatal always reach the host: they explain a failed
+ *    call (as the FMI Reference FMUs do).
+ *
+ * Only the Co-Simulation and common functions exist: the FMUs declare no Model Exchange.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+/* Prefix of a refusal message; must equal REFUSAL_MARKER in fmus/common/auvmsfmi/slave.py. */
+#define REFUSAL_MARKER "[auvms-refused] "
+/* The backend's file name is the shim's with this instead of ".so". */
+#define BACKEND_SUFFIX "_pythonfmu.so"
+
+/* Every backend function the shim forwards to; all of them must exist. */
+#define BACKEND_FUNCTIONS(X) \
+    X(fmi2Instantiate) X(fmi2FreeInstance) X(fmi2SetupExperiment) \
+    X(fmi2EnterInitializationMode) X(fmi2ExitInitializationMode) X(fmi2Terminate) \
+    X(fmi2Reset) X(fmi2GetReal) X(fmi2GetInteger) X(fmi2GetBoolean) X(fmi2GetString) \
+    X(fmi2SetReal) X(fmi2SetInteger) X(fmi2SetBoolean) X(fmi2SetString) X(fmi2GetFMUstate) \
+    X(fmi2SetFMUstate) X(fmi2FreeFMUstate) X(fmi2SerializedFMUstateSize) \
+    X(fmi2SerializeFMUstate) X(fmi2DeSerializeFMUstate) X(fmi2GetDirectionalDerivative) \
+    X(fmi2SetRealInputDerivatives) X(fmi2GetRealOutputDerivatives) X(fmi2DoStep) \
+    X(fmi2CancelStep) X(fmi2GetStatus) X(fmi2GetRealStatus) X(fmi2GetIntegerStatus) \
+    X(fmi2GetBooleanStatus) X(fmi2GetStringStatus)
+
+typedef struct {
+#define DECLARE_POINTER(name) name##TYPE *name;
+    BACKEND_FUNCTIONS(DECLARE_POINTER)
+#undef DECLARE_POINTER
+} Backend;
+
+static Backend backend;
+static int backend_loaded;
+static pthread_mutex_t backend_lock = PTHREAD_MUTEX_INITIALIZER;
+
+typedef struct {
+    fmi2Component real;              /* the backend's instance */
+    char *name;                      /* instanceName, for the shim's own messages */
+    fmi2CallbackFunctions host;      /* the host's callbacks */
+    fmi2CallbackFunctions to_backend; /* ours; the backend keeps a pointer to it */
+    fmi2Boolean logging_on;          /* the host's debug-logging wish ... */
+    size_t n_categories;             /* ... restricted to these categories (none: all) */
+    char **categories;
+    int refused;                     /* the current call logged a refusal */
+    int broken;                      /* the backend returned fmi2Fatal */
+} Instance;
+
+/* Messages go to the host as "%s" plus the text: pythonfmu passes its text as the format
+ * string without arguments, so a '%' in a Python message must not be read as a directive. */
+static void host_log(const Instance *inst, fmi2String name, fmi2Status status,
+                     fmi2String category, const char *text)
+{
+    if (inst->host.logger != NULL)
+        inst->host.logger(inst->host.componentEnvironment, name, status, category, "%s", text);
+}
+
+static int host_wants(const Instance *inst, fmi2Status status, fmi2String category)
+{
+    if (status == fmi2Error || status == fmi2Fatal)
+        return 1;
+    if (!inst->logging_on)
+        return 0;
+    if (inst->n_categories == 0)
+        return 1;
+    for (size_t i = 0; i < inst->n_categories; i++)
+        if (category != NULL && strcmp(inst->categories[i], category) == 0)
+            return 1;
+    return 0;
+}
+
+/* The backend's logger callback (it never passes format arguments). */
+static void backend_logger(fmi2ComponentEnvironment environment, fmi2String name,
+                           fmi2Status status, fmi2String category, fmi2String message, ...)
+{
+    Instance *inst = environment;
+    const size_t marker_length = strlen(REFUSAL_MARKER);
+    if (message == NULL)
+        return;
+    if (status == fmi2Error && strncmp(message, REFUSAL_MARKER, marker_length) == 0) {
+        inst->refused = 1;
+        host_log(inst, name, fmi2Error, "logStatusError", message + marker_length);
+    } else if (host_wants(inst, status, category)) {
+        host_log(inst, name, status, category, message);
+    }
+}
+
+/* Writes the backend's path, beside this library, into `path`; 0 on success. */
+static int backend_path(char *path, size_t size, char *error, size_t error_size)
+{
+    Dl_info self;
+    if (dladdr((void *)&fmi2Instantiate, &self) == 0 || self.dli_fname == NULL) {
+        snprintf(error, error_size, "cannot find the file of the FMU's binary (dladdr failed)");
+        return -1;
+    }
+    size_t stem = strlen(self.dli_fname);
+    if (stem >= 3 && strcmp(self.dli_fname + stem - 3, ".so") == 0)
+        stem -= 3;
+    if ((size_t)snprintf(path, size, "%.*s%s", (int)stem, self.dli_fname, BACKEND_SUFFIX)
+        >= size) {
+        snprintf(error, error_size, "the path of the FMU's binary is too long: %s",
+                 self.dli_fname);
+        return -1;
+    }
+    return 0;
+}
+
+/* Opens the backend at `path` and resolves its functions into `loaded`; 0 on success. */
+static int open_backend(const char *path, Backend *loaded, char *error, size_t error_size)
+{
+    /* Issue 5 (non-Python hosts) belongs here, before the backend is opened: promote
+     * libpython to RTLD_GLOBAL and set the interpreter's program name. */
+    void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (handle == NULL) {
+        const char *reason = dlerror();
+        int python_missing = strstr(reason, "undefined symbol: _Py") != NULL
+                             || strstr(reason, "undefined symbol: Py") != NULL;
+        snprintf(error, error_size, "cannot load the FMU's pythonfmu binary %s: %s%s", path,
+                 reason,
+                 python_missing ? " (the host process must provide the Python runtime: load "
+                                  "the FMU from Python, or preload libpython3.11)"
+                                : "");
+        return -1;
+    }
+#define RESOLVE(name)                                                                      \
+    loaded->name = (name##TYPE *)dlsym(handle, #name);                                     \
+    if (loaded->name == NULL) {                                                            \
+        snprintf(error, error_size, "the FMU's pythonfmu binary %s lacks the function %s", \
+                 path, #name);                                                             \
+        return -1;                                                                         \
+    }
+    BACKEND_FUNCTIONS(RESOLVE)
+#undef RESOLVE
+    return 0;
+}
+
+/* Opens the backend once per loaded shim (each FMU has its own); 0 on success. It is never
+ * closed: pythonfmu's binary cannot be unloaded (it finalizes Python at process exit). */
+static int load_backend(char *error, size_t error_size)
+{
+    char path[4096];
+    pthread_mutex_lock(&backend_lock);
+    int result = 0;
+    if (!backend_loaded) {
+        result = backend_path(path, sizeof path, error, error_size);
+        if (result == 0)
+            result = open_backend(path, &backend, error, error_size);
+        backend_loaded = result == 0;
+    }
+    pthread_mutex_unlock(&backend_lock);
+    return result;
+}
+
+static void free_instance(Instance *inst)
+{
+    free(inst->name);
+    for (size_t i = 0; i < inst->n_categories; i++)
+        free(inst->categories[i]);
+    free(inst->categories);
+    free(inst);
+}
+
+/* The instance behind `c` if the backend may be called for it, else NULL (a broken instance
+ * says why). */
+static Instance *usable(fmi2Component c, const char *function)
+{
+    Instance *inst = c;
+    if (inst == NULL)
+        return NULL;
+    if (inst->broken) {
+        char text[256];
+        snprintf(text, sizeof text, "%s not carried out: the instance returned fmi2Fatal "
+                 "before; free it and instantiate a new one", function);
+        host_log(inst, inst->name, fmi2Fatal, "logStatusFatal", text);
+        return NULL;
+    }
+    inst->refused = 0;
+    return inst;
+}
+
+/* The host's view of the backend's status: a logged refusal is fmi2Error. */
+static fmi2Status outcome(Instance *inst, fmi2Status status)
+{
+    if (status == fmi2Fatal)
+        inst->broken = 1;
+    else if (inst->refused && status < fmi2Error)
+        status = fmi2Error;
+    inst->refused = 0;
+    return status;
+}
+
+/* Body of a forwarding function: `function` on the backend with the component and the rest
+ * of the arguments. A NULL component is a host error; a broken instance stays fatal. */
+#define FORWARD(function, c, ...)                                                          \
+    Instance *inst = usable(c, #function);                                                 \
+    if (inst == NULL)                                                                      \
+        return c == NULL ? fmi2Error : fmi2Fatal;                                          \
+    return outcome(inst, backend.function(inst->real, ##__VA_ARGS__))
+
+/* ---- FMI 2.0 common functions -------------------------------------------------------- */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[])
+{
+    /* Not forwarded: the backend keeps logging everything so that refusals are seen. */
+    Instance *inst = c;
+    if (inst == NULL || (nCategories > 0 && categories == NULL))
+        return fmi2Error;
+    char **copies = nCategories > 0 ? calloc(nCategories, sizeof *copies) : NULL;
+    if (nCategories > 0 && copies == NULL)
+        return fmi2Error;
+    for (size_t i = 0; i < nCategories; i++) {
+        copies[i] = strdup(categories[i] != NULL ? categories[i] : "");
+        if (copies[i] == NULL) {
+            while (i > 0)
+                free(copies[--i]);
+            free(copies);
+            return fmi2Error;
+        }
+    }
+    for (size_t i = 0; i < inst->n_categories; i++)
+        free(inst->categories[i]);
+    free(inst->categories);
+    inst->logging_on = loggingOn;
+    inst->n_categories = nCategories;
+    inst->categories = copies;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible,
+                              fmi2Boolean loggingOn)
+{
+    Instance *inst = calloc(1, sizeof *inst);
+    if (inst == NULL)
+        return NULL;
+    inst->name = strdup(instanceName != NULL ? instanceName : "");
+    if (inst->name == NULL) {
+        free(inst);
+        return NULL;
+    }
+    if (functions != NULL)
+        inst->host = *functions;
+    inst->logging_on = loggingOn;
+    inst->to_backend = inst->host;
+    inst->to_backend.logger = backend_logger;
+    inst->to_backend.componentEnvironment = inst;
+    inst->to_backend.stepFinished = NULL; /* no asynchronous steps (canRunAsynchronuously) */
+
+    char error[4096 + 256];
+    if (load_backend(error, sizeof error) != 0) {
+        host_log(inst, instanceName, fmi2Error, "logStatusError", error);
+        free_instance(inst);
+        return NULL;
+    }
+    inst->real = backend.fmi2Instantiate(instanceName, fmuType, fmuGUID, fmuResourceLocation,
+                                         &inst->to_backend, visible, fmi2True);
+    if (inst->real == NULL) {
+        host_log(inst, instanceName, fmi2Error, "logStatusError",
+                 "fmi2Instantiate failed in the FMU's pythonfmu binary (see the messages "
+                 "before this one)");
+        free_instance(inst);
+        return NULL;
+    }
+    return inst;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    Instance *inst = c;
+    if (inst == NULL)
+        return;
+    /* After a fatal error pythonfmu has already released the Python slave; freeing the
+     * backend instance would release it a second time. Leaking it is the safe choice. */
+    if (!inst->broken)
+        backend.fmi2FreeInstance(inst->real);
+    free_instance(inst);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
+                               fmi2Real tolerance, fmi2Real startTime,
+                               fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    FORWARD(fmi2SetupExperiment, c, toleranceDefined, tolerance, startTime, stopTimeDefined,
+            stopTime);
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    FORWARD(fmi2EnterInitializationMode, c);
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    FORWARD(fmi2ExitInitializationMode, c);
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) { FORWARD(fmi2Terminate, c); }
+
+fmi2Status fmi2Reset(fmi2Component c) { FORWARD(fmi2Reset, c); }
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       fmi2Real value[])
+{
+    FORWARD(fmi2GetReal, c, vr, nvr, value);
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Integer value[])
+{
+    FORWARD(fmi2GetInteger, c, vr, nvr, value);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Boolean value[])
+{
+    FORWARD(fmi2GetBoolean, c, vr, nvr, value);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         fmi2String value[])
+{
+    FORWARD(fmi2GetString, c, vr, nvr, value);
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                       const fmi2Real value[])
+{
+    FORWARD(fmi2SetReal, c, vr, nvr, value);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Integer value[])
+{
+    FORWARD(fmi2SetInteger, c, vr, nvr, value);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Boolean value[])
+{
+    FORWARD(fmi2SetBoolean, c, vr, nvr, value);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         const fmi2String value[])
+{
+    FORWARD(fmi2SetString, c, vr, nvr, value);
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    FORWARD(fmi2GetFMUstate, c, FMUstate);
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    FORWARD(fmi2SetFMUstate, c, FMUstate);
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    FORWARD(fmi2FreeFMUstate, c, FMUstate);
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+{
+    FORWARD(fmi2SerializedFMUstateSize, c, FMUstate, size);
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
+                                 fmi2Byte serializedState[], size_t size)
+{
+    FORWARD(fmi2SerializeFMUstate, c, FMUstate, serializedState, size);
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
+                                   size_t size, fmi2FMUstate *FMUstate)
+{
+    FORWARD(fmi2DeSerializeFMUstate, c, serializedState, size, FMUstate);
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
+                                        size_t nUnknown, const fmi2ValueReference vKnown_ref[],
+                                        size_t nKnown, const fmi2Real dvKnown[],
+                                        fmi2Real dvUnknown[])
+{
+    FORWARD(fmi2GetDirectionalDerivative, c, vUnknown_ref, nUnknown, vKnown_ref, nKnown,
+            dvKnown, dvUnknown);
+}
+
+/* ---- FMI 2.0 Co-Simulation functions ------------------------------------------------- */
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                       size_t nvr, const fmi2Integer order[],
+                                       const fmi2Real value[])
+{
+    FORWARD(fmi2SetRealInputDerivatives, c, vr, nvr, order, value);
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
+                                        size_t nvr, const fmi2Integer order[], fmi2Real value[])
+{
+    FORWARD(fmi2GetRealOutputDerivatives, c, vr, nvr, order, value);
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
+                      fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentCommunicationPoint)
+{
+    FORWARD(fmi2DoStep, c, currentCommunicationPoint, communicationStepSize,
+            noSetFMUStatePriorToCurrentCommunicationPoint);
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) { FORWARD(fmi2CancelStep, c); }
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    FORWARD(fmi2GetStatus, c, s, value);
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    FORWARD(fmi2GetRealStatus, c, s, value);
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    FORWARD(fmi2GetIntegerStatus, c, s, value);
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    FORWARD(fmi2GetBooleanStatus, c, s, value);
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    FORWARD(fmi2GetStringStatus, c, s, value);
+}

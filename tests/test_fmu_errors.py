@@ -1,0 +1,178 @@
+"""Refused values and failed steps of a built FMU end the FMI call with fmi2Error and one
+clear log message, leave the instance usable, and never bring the host down (through FMPy).
+
+The mechanism under test: auvmsfmi.slave logs a refusal behind REFUSAL_MARKER and the FMU's
+native shim (fmus/common/native/auvms_fmi2_shim.c) turns the call into fmi2Error."""
+import math
+import shutil
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from auvmsfmi.slave import REFUSAL_MARKER
+from fmu_helpers import (STATUS_ERROR, STATUS_FATAL, InstantiationFailed, RecordedFmu,
+                         extracted)
+from orchestration.build import BACKEND_SUFFIX
+
+
+@pytest.fixture
+def plant(plant_fmu):
+    with RecordedFmu(plant_fmu, instance_name="plant") as fmu:
+        yield fmu
+
+
+def refused(fmu: RecordedFmu, call, *args):
+    """Run a call expected to be refused; returns the messages it logged."""
+    before = len(fmu.messages)
+    with pytest.raises(FMICallException) as failure:
+        call(*args)
+    assert failure.value.status == STATUS_ERROR, f"{failure.value} (expected fmi2Error)"
+    return fmu.messages[before:]
+
+
+def assert_one_clean_error(messages, *fragments):
+    assert len(messages) == 1, messages
+    message = messages[0]
+    assert (message.status, message.category, message.instance) == (
+        STATUS_ERROR, "logStatusError", "plant")
+    assert REFUSAL_MARKER not in message.text and "Fatal" not in message.text
+    for fragment in fragments:
+        assert fragment in message.text, (fragment, message.text)
+
+
+@pytest.mark.parametrize("value, shown", [(math.nan, "nan"), (math.inf, "inf"),
+                                          (-math.inf, "-inf")])
+def test_non_finite_input_is_an_error_naming_variable_and_value(plant, value, shown):
+    plant.initialize()
+    messages = refused(plant, lambda: plant.set(thrust_cmd_1=value))
+    assert_one_clean_error(messages, f"thrust_cmd_1 = {shown} refused", "finite number")
+
+
+@pytest.mark.parametrize("name, value, requirement", [
+    ("m_v", -1.0, "> 0"), ("l1", 0.0, "> 0"), ("r2", -0.1, "> 0"),
+    ("T_thruster", -0.1, ">= 0"), ("h_max", 0.0, "> 0")])
+def test_meaningless_parameter_is_an_error_naming_it_and_its_value(plant, name, value,
+                                                                   requirement):
+    default, = plant.get(name)
+    plant.fmu.setupExperiment(startTime=0.0)
+    plant.fmu.enterInitializationMode()
+    messages = refused(plant, lambda: plant.set(**{name: value}))
+    assert_one_clean_error(messages, f"{name} = {value!r} refused", requirement)
+    # The refused value was not stored: initialization completes with the previous one.
+    plant.fmu.exitInitializationMode()
+    assert plant.get(name) == [default]
+
+
+def test_instance_keeps_working_after_a_refused_set(plant):
+    plant.initialize()
+    refused(plant, lambda: plant.set(thrust_cmd_1=math.nan))
+    assert plant.get("thrust_cmd_1") == [0.0]  # the refused value was not taken
+    plant.set(thrust_cmd_1=20.0, thrust_cmd_2=20.0)
+    for k in range(10):
+        plant.fmu.doStep(k * 0.01, 0.01)
+    thrust_1, u = plant.get("thrust_1", "u")
+    assert 0.0 < thrust_1 < 20.0 and u > 0.0  # lagging thrusters push the vehicle forward
+    assert len(plant.errors()) == 1  # only the refusal
+
+
+def test_refusal_in_an_adapter_overridden_entry_point_is_an_error(plant):
+    # AuvmsPlant overrides exit_initialization_mode; the sign rule of the damping
+    # derivatives is checked there, when the model is built from all parameters.
+    plant.fmu.setupExperiment(startTime=0.0)
+    plant.fmu.enterInitializationMode()
+    plant.set(X_u=5.0)
+    messages = refused(plant, plant.fmu.exitInitializationMode)
+    assert_one_clean_error(messages, "X_u = 5.0 is invalid", "<= 0")
+
+
+def test_non_finite_state_ends_the_step_with_an_error_saying_when(plant):
+    # Admissible but absurd: a 1e300 N.m joint torque integrated in one 0.01 s RK4 step.
+    plant.initialize(torque_max=1e300, h_max=10.0)
+    plant.fmu.doStep(0.0, 0.01)
+    plant.set(tau_cmd_1=1e300)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow on the way to inf
+        messages = refused(plant, plant.fmu.doStep, 0.01, 0.01)
+    assert_one_clean_error(messages, "non-finite", "from t = 0.01 s to t = 0.02 s")
+    # The failed step left the state as it was: a sane command steps on from there.
+    plant.set(tau_cmd_1=1.0)
+    dq1_before, = plant.get("dq1")
+    plant.fmu.doStep(0.01, 0.01)
+    assert all(math.isfinite(v) for v in plant.get("q1", "dq1", "kinetic_energy"))
+    assert plant.get("dq1")[0] > dq1_before  # the joint accelerates under the sane torque
+
+
+def test_refusal_is_logged_even_with_logging_off_and_errors_of_pythonfmu_pass_unchanged(plant):
+    # RecordedFmu instantiates with loggingOn=False; pythonfmu alone would log nothing.
+    plant.initialize()
+    before = len(plant.messages)
+    with pytest.raises(FMICallException) as failure:
+        plant.fmu.cancelStep()
+    assert failure.value.status == STATUS_ERROR
+    assert [(m.status, m.text) for m in plant.messages[before:]] == [
+        (STATUS_ERROR, "FMI function not supported: fmi2CancelStep")]
+
+
+def test_other_python_exceptions_stay_fatal_and_the_instance_refuses_further_calls(plant):
+    plant.initialize()
+    with pytest.raises(FMICallException) as failure:
+        plant.fmu.setString([9999], ["no such variable"])  # a KeyError inside pythonfmu
+    assert failure.value.status == STATUS_FATAL
+    assert "KeyError(9999)" in plant.messages[-1].text
+    with pytest.raises(FMICallException) as failure:
+        plant.fmu.doStep(0.0, 0.01)
+    assert failure.value.status == STATUS_FATAL
+    assert "fmi2DoStep not carried out: the instance returned fmi2Fatal before" in \
+        plant.messages[-1].text
+
+
+def test_missing_pythonfmu_binary_fails_instantiate_naming_the_path(plant_fmu, tmp_path):
+    copy = tmp_path / "AuvmsPlant"
+    shutil.copytree(extracted(plant_fmu), copy)
+    backend = copy / "binaries" / "linux64" / f"AuvmsPlant{BACKEND_SUFFIX}"
+    backend.unlink()
+    with pytest.raises(InstantiationFailed) as failure:
+        RecordedFmu(plant_fmu, instance_name="plant", unzip_directory=copy)
+    assert_one_clean_error(failure.value.messages, "cannot load the FMU's pythonfmu binary",
+                           str(backend), "No such file")
+
+
+SURVIVAL_SCRIPT = """
+import math, sys
+sys.path[:0] = {paths!r}
+from fmpy.fmi1 import FMICallException
+from fmu_helpers import RecordedFmu
+statuses = []
+with RecordedFmu({fmu!r}) as plant:
+    plant.initialize()
+    for call in (lambda: plant.set(thrust_cmd_1=math.nan), lambda: plant.set(h_max=0.0)):
+        try:
+            call()
+        except FMICallException as error:
+            statuses.append(error.status)
+    plant.set(thrust_cmd_1=1.0)
+    plant.fmu.doStep(0.0, 0.01)
+    statuses.append(plant.get("thrust_1")[0] > 0)
+with RecordedFmu({fmu!r}) as plant:
+    plant.fmu.setupExperiment(startTime=0.0)
+    plant.fmu.enterInitializationMode()
+    try:
+        plant.fmu.setString([9999], ["x"])
+    except FMICallException as error:
+        statuses.append(error.status)
+print(statuses)
+"""
+
+
+def test_host_process_survives_refusals_and_a_fatal_error_to_a_clean_exit(plant_fmu):
+    root = Path(__file__).resolve().parent.parent
+    script = SURVIVAL_SCRIPT.format(paths=[str(root / "tests"), str(root / "fmus" / "common")],
+                                    fmu=str(plant_fmu))
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[3, 3, True, 4]", result.stdout + result.stderr
