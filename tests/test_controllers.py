@@ -14,6 +14,9 @@ from auvmslib.dynamics import end_effector
 from auvmslib.parameters import ParameterError, PlantParameters
 from auvmslib.plant import AuvmsPlantModel, PlantSettings
 from auvmslib.trajectory import Trajectory
+from fmpy.fmi1 import FMICallException
+
+from fmu_helpers import STATUS_ERROR, RecordedFmu
 from orchestration.build import fmu_path
 
 CONTROLLER_FMUS = ("RsiflcController", "CflcController", "SmcController", "PidController")
@@ -220,3 +223,45 @@ def test_the_four_controller_fmus_have_identical_interfaces():
 @pytest.mark.parametrize("model_name", CONTROLLER_FMUS)
 def test_controller_fmu_validates(model_name):
     assert validate_fmu(str(fmu_path(model_name))) == []
+
+
+@pytest.mark.parametrize("model_name", CONTROLLER_FMUS)
+@pytest.mark.parametrize("name, value, requirement", [
+    ("model_scale", 0.0, "> 0"), ("m_v", -5.0, "> 0"), ("posture_kd", -1.0, ">= 0"),
+    ("l1", float("nan"), "finite")])
+def test_meaningless_controller_parameters_give_fmi2_error(model_name, name, value,
+                                                           requirement):
+    with RecordedFmu(fmu_path(model_name)) as controller:
+        controller.fmu.setupExperiment(startTime=0.0)
+        controller.fmu.enterInitializationMode()
+        with pytest.raises(FMICallException) as failure:
+            controller.set(**{name: value})
+        assert failure.value.status == STATUS_ERROR
+        (message,) = controller.errors()
+        assert message.text.startswith(f"{name} = {value!r} refused") and requirement in message.text
+
+
+@pytest.mark.parametrize("model_name, name, value", [
+    ("RsiflcController", "Kc", 0.0), ("RsiflcController", "Gamma", -2.0),
+    ("CflcController", "e_scale", 0.0), ("SmcController", "boundary_layer", -0.1),
+    ("PidController", "KP", -2.5)])
+def test_meaningless_gains_give_fmi2_error(model_name, name, value):
+    with RecordedFmu(fmu_path(model_name)) as controller:
+        controller.fmu.setupExperiment(startTime=0.0)
+        controller.fmu.enterInitializationMode()
+        with pytest.raises(FMICallException) as failure:
+            controller.set(**{name: value})
+        assert failure.value.status == STATUS_ERROR
+        assert f"{name} = {value!r} refused" in controller.errors()[0].text
+
+
+@pytest.mark.parametrize("name", ["xd", "psi_m", "dq2_m"])
+def test_non_finite_controller_inputs_give_fmi2_error(name):
+    with RecordedFmu(fmu_path("SmcController")) as controller:
+        controller.initialize()
+        with pytest.raises(FMICallException) as failure:
+            controller.set(**{name: float("inf")})
+        assert failure.value.status == STATUS_ERROR
+        assert controller.errors()[0].text.startswith(f"{name} = inf refused")
+        controller.set(**{name: 0.0})  # the instance still works
+        controller.fmu.doStep(0.0, 0.01)

@@ -260,5 +260,5 @@ def test_fmu_refuses_bad_parameters_with_a_message(fmu, start_values, message):
     with pytest.raises(FMICallException) as failure:
         fmpy.simulate_fmu(fmu, start_values=start_values, stop_time=1.0, logger=logger,
                           debug_logging=True)
-    assert failure.value.status >= 3  # fmi2Error, or fmi2Fatal from pythonfmu for now
+    assert failure.value.status == 3  # fmi2Error
     assert any(status >= 3 and message in text for status, text in messages), messages

@@ -1,7 +1,9 @@
 """Adapter base of the four controller FMUs: the identical interface of interfaces.md.
 
-A concrete controller FMU only names its control law (`law`, a class of
-auvmslib.controllers with a `Settings` dataclass whose fields become its own parameters).
+A concrete controller FMU passes its control law (a class of auvmslib.controllers with a
+`Settings` dataclass, whose fields become the FMU's own parameters) to __init__. It must define
+that __init__ itself: pythonfmu 0.7.0 crashes the host at the second instantiation of an
+adapter module that defines no function at all (tests/test_controllers.py).
 """
 from __future__ import annotations
 
@@ -42,11 +44,11 @@ OUTPUTS = (tuple((f"thrust_cmd_{i}", "N", f"commanded force of thruster T{i}") f
 class TaskControllerSlave(AuvmsSlave):
     """Task-space controller FMU: trajectory and measured plant state in, commands out."""
 
-    law = None  # set by each controller FMU
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=180.0, step_size=0.01)
 
-    def __init__(self, **kwargs):
+    def __init__(self, law, **kwargs):
         super().__init__(**kwargs)
+        self.law = law
         inp, out, par = Fmi2Causality.input, Fmi2Causality.output, Fmi2Causality.parameter
         for name, unit, meaning in DESIRED_INPUTS + MEASURED_INPUTS:
             self.declare(name, inp, 0.0, unit, meaning)

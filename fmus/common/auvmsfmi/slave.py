@@ -176,9 +176,13 @@ class AuvmsSlave(Fmi2Slave):
             root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
         outputs = []
         for index, node in enumerate(root.find("ModelVariables"), start=1):
-            unit = self.units.get(node.get("name"))
-            if unit:
-                node.find("Real").set("unit", unit)
+            name = node.get("name")
+            real = node.find("Real")
+            if real is not None and real.get("start") is not None:
+                # pythonfmu writes 16 significant digits, which does not round-trip a double.
+                real.set("start", repr(float(self.values[name])))
+            if name in self.units:
+                real.set("unit", self.units[name])
             if node.get("causality") == "output":
                 outputs.append(index)
         structure = root.find("ModelStructure")

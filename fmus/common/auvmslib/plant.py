@@ -191,26 +191,31 @@ class AuvmsPlantModel:
         return dx
 
     # -- integration -----------------------------------------------------------------------
-    def substeps(self, step: float) -> int:
-        """Number of equal RK4 sub-steps for a communication step."""
-        p = self.params
-        qd = self.state[QD]
+    def _turn_substeps(self, x: np.ndarray, block: float) -> int:
+        """Sub-steps of a block so that no body turns more than max_turn_per_substep in one."""
+        qd = x[QD]
         fastest = max(abs(qd[2]), abs(qd[2] + qd[3]), abs(qd[2] + qd[3] + qd[4]))
-        return max(1, math.ceil(step / p.h_max - 1e-9),
-                   math.ceil(fastest * step / p.max_turn_per_substep - 1e-9))
+        return max(1, math.ceil(fastest * block / self.params.max_turn_per_substep - 1e-9))
 
     def step(self, step: float) -> None:
-        """Advance the state by `step` seconds with the commands held."""
-        n = self.substeps(step)
-        h = step / n
+        """Advance the state by `step` seconds with the commands held.
+
+        The step is cut into equal blocks no longer than h_max, each integrated by RK4 in as
+        many sub-steps as the turn limit asks from the state at the block's start; so a step
+        of 0.01 s and two of 0.005 s take the same sub-steps (bit-identical results)."""
+        blocks = max(1, math.ceil(step / self.params.h_max - 1e-9))
+        block = step / blocks
         x = self.state
         f = self.derivatives
-        for _ in range(n):
-            k1 = f(x)
-            k2 = f(x + 0.5 * h * k1)
-            k3 = f(x + 0.5 * h * k2)
-            k4 = f(x + h * k3)
-            x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        for _ in range(blocks):
+            n = self._turn_substeps(x, block)
+            h = block / n
+            for _ in range(n):
+                k1 = f(x)
+                k2 = f(x + 0.5 * h * k1)
+                k3 = f(x + 0.5 * h * k2)
+                k4 = f(x + h * k3)
+                x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         if not np.isfinite(x).all():
             bad = [STATE_NAMES[i] for i in np.flatnonzero(~np.isfinite(x))][:3]
             raise SimulationError(f"the plant state became non-finite during the step from "

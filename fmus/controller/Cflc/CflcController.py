@@ -5,4 +5,6 @@ from auvmslib.controllers import CflcLaw
 
 class CflcController(TaskControllerSlave):
     description = "Conventional two-input fuzzy logic task-space controller of the planar AUVMS end effector (Londhe et al. 2016, eq. 49)"
-    law = CflcLaw
+
+    def __init__(self, **kwargs):
+        super().__init__(law=CflcLaw, **kwargs)

@@ -5,4 +5,6 @@ from auvmslib.controllers import PidLaw
 
 class PidController(TaskControllerSlave):
     description = "PID task-space controller of the planar AUVMS end effector (Londhe et al. 2016, eq. 50)"
-    law = PidLaw
+
+    def __init__(self, **kwargs):
+        super().__init__(law=PidLaw, **kwargs)

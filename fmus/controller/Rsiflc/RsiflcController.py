@@ -5,4 +5,6 @@ from auvmslib.controllers import RsiflcLaw
 
 class RsiflcController(TaskControllerSlave):
     description = "Robust single-input fuzzy logic task-space controller of the planar AUVMS end effector (Londhe et al. 2016, eqs. 24, 27, 35, 36)"
-    law = RsiflcLaw
+
+    def __init__(self, **kwargs):
+        super().__init__(law=RsiflcLaw, **kwargs)

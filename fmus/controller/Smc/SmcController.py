@@ -5,4 +5,6 @@ from auvmslib.controllers import SmcLaw
 
 class SmcController(TaskControllerSlave):
     description = "Sliding-mode task-space controller of the planar AUVMS end effector (Londhe et al. 2016, eq. 51)"
-    law = SmcLaw
+
+    def __init__(self, **kwargs):
+        super().__init__(law=SmcLaw, **kwargs)

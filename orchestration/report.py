@@ -1,0 +1,193 @@
+"""Result files of a scenario run: metrics.json, the Table IV tables (table_iv.md,
+table_iv.csv) and report.md beside the paper's Table IV, all written atomically.
+
+`atomic_output_dir(final_dir)` gives a run a temporary folder next to `final_dir` and renames
+it into place only when the block succeeds, so a run that fails halfway leaves neither a
+half-written results folder nor a temporary one (and keeps the previous results intact).
+`write_report` also writes each of its files through a temporary file and a rename.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import shutil
+import uuid
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+from .metrics import (AXES, CONTROLLER_LABELS, ERROR_KINDS, PAPER_SAMPLING, STATISTIC_LABELS,
+                      STATISTICS, TABLE_IV_CONTROLLERS, paper_table_iv_row, table_iv_row)
+
+TABLE_IV_COLUMNS = tuple(f"{axis} {STATISTIC_LABELS[stat]}" for axis in AXES
+                         for stat in STATISTICS)
+CSV_HEADER = ("sampling", "error", "controller") + TABLE_IV_COLUMNS
+ERROR_TITLES = {"true": "true end-effector error (trajectory - plant.ee)",
+                "measured": "measured end-effector error (trajectory - controller.ee_m, "
+                            "aligned with the measurement instant)"}
+
+
+def _sibling(path: Path, role: str) -> Path:
+    """A new hidden name next to `path` (created with the umask's permissions, unlike
+    tempfile's private 0600/0700 ones)."""
+    return path.parent / f".{path.name}.{role}-{uuid.uuid4().hex[:12]}"
+
+
+@contextmanager
+def atomic_output_dir(final_dir: Path) -> Iterator[Path]:
+    """Yield an empty temporary folder in final_dir's parent; on normal exit it replaces
+    final_dir (the previous one, if any, is removed only after the new one is complete); on
+    an exception it is deleted and final_dir is left as it was."""
+    final_dir = Path(final_dir)
+    final_dir.parent.mkdir(parents=True, exist_ok=True)
+    staging = _sibling(final_dir, "partial")
+    staging.mkdir()
+    previous = final_dir.parent / f"{staging.name}.previous"
+    try:
+        yield staging
+        if final_dir.exists():
+            os.replace(final_dir, previous)
+        os.replace(staging, final_dir)
+    except BaseException:
+        if previous.exists() and not final_dir.exists():
+            os.replace(previous, final_dir)
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    finally:
+        shutil.rmtree(previous, ignore_errors=True)
+
+
+def write_text_atomic(path: Path, text: str) -> Path:
+    """Write `text` to `path` through a temporary file in the same folder and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = _sibling(path, "partial")
+    try:
+        with open(temporary, "x", encoding="utf-8", newline="") as stream:
+            stream.write(text)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _controllers(metrics_by_controller: Mapping[str, Mapping]) -> list[str]:
+    """Table IV's row order (CFLC, PID, SMC, RSIFLC), then any other controllers."""
+    if not metrics_by_controller:
+        raise ValueError("no metrics to report: pass {controller name: controller_metrics(...)}")
+    known = [c for c in TABLE_IV_CONTROLLERS if c in metrics_by_controller]
+    return known + sorted(c for c in metrics_by_controller if c not in known)
+
+
+def _sampling_keys(metrics_by_controller: Mapping[str, Mapping]) -> list[str]:
+    """Sampling keys every controller has, in the order of the first controller's."""
+    first, *rest = metrics_by_controller.values()
+    keys = [k for k in first["samplings"] if all(k in m["samplings"] for m in rest)]
+    if not keys:
+        raise ValueError("the controllers' metrics share no sampling: compute them with the "
+                         "same samplings")
+    return keys
+
+
+def _number(value: float) -> str:
+    return f"{value:.5g}"
+
+
+def table_iv_csv(metrics_by_controller: Mapping[str, Mapping]) -> str:
+    """Every sampling and error kind, one row per controller, columns CSV_HEADER; numbers
+    in full precision."""
+    stream = io.StringIO()
+    writer = csv.writer(stream, lineterminator="\n")
+    writer.writerow(CSV_HEADER)
+    for key in _sampling_keys(metrics_by_controller):
+        for kind in ERROR_KINDS:
+            for controller in _controllers(metrics_by_controller):
+                row = table_iv_row(metrics_by_controller[controller], key, kind)
+                writer.writerow([key, kind, CONTROLLER_LABELS.get(controller, controller)]
+                                + [repr(v) for v in row])
+    return stream.getvalue()
+
+
+def _markdown_table(rows: Sequence[tuple[str, Sequence[float]]]) -> str:
+    lines = ["| controller | " + " | ".join(f"{c} (m)" for c in TABLE_IV_COLUMNS) + " |",
+             "|---" * (len(TABLE_IV_COLUMNS) + 1) + "|"]
+    lines += [f"| {label} | " + " | ".join(_number(v) for v in values) + " |"
+              for label, values in rows]
+    return "\n".join(lines)
+
+
+def _our_table(metrics_by_controller: Mapping[str, Mapping], key: str, kind: str) -> str:
+    return _markdown_table([(CONTROLLER_LABELS.get(c, c),
+                             table_iv_row(metrics_by_controller[c], key, kind))
+                            for c in _controllers(metrics_by_controller)])
+
+
+def paper_table() -> str:
+    return _markdown_table([(CONTROLLER_LABELS[c], paper_table_iv_row(c))
+                            for c in TABLE_IV_CONTROLLERS])
+
+
+def _describe(metrics_by_controller: Mapping[str, Mapping], key: str, kind: str) -> str:
+    stats = next(iter(metrics_by_controller.values()))["samplings"][key]
+    own = stats[kind]
+    return (f"{stats['description']}: {own['x']['n']} samples, "
+            f"t = {own['first_time']:g} .. {own['last_time']:g} s")
+
+
+def table_iv_markdown(metrics_by_controller: Mapping[str, Mapping]) -> str:
+    sections = ["# Table IV: task-space tracking errors along x and y\n",
+                "ME = max |e|, RMS = sqrt(mean e^2), L2 = sqrt(sum e^2) of the sampled "
+                "errors e = desired - actual end-effector position.\n"]
+    for key in _sampling_keys(metrics_by_controller):
+        for kind in ERROR_KINDS:
+            sections.append(f"## {ERROR_TITLES[kind].capitalize()}, sampling '{key}'\n\n"
+                            f"Sampling: {_describe(metrics_by_controller, key, kind)}.\n\n"
+                            f"{_our_table(metrics_by_controller, key, kind)}\n")
+    return "\n".join(sections)
+
+
+def report_markdown(metrics_by_controller: Mapping[str, Mapping], scenario_name: str,
+                    sampling_note: str, key: str, figure_links: Sequence[str]) -> str:
+    parts = [f"# Scenario '{scenario_name}': tracking results\n",
+             f"Sampling: {sampling_note}\n",
+             "## Paper's Table IV (m), as printed\n", paper_table() + "\n"]
+    for kind in ERROR_KINDS:
+        parts += [f"## Ours: {ERROR_TITLES[kind]}\n",
+                  f"Sampling: {_describe(metrics_by_controller, key, kind)}.\n",
+                  _our_table(metrics_by_controller, key, kind) + "\n"]
+    parts.append("Every sampling (including every communication point) is in table_iv.md, "
+                 "table_iv.csv and metrics.json.\n")
+    if figure_links:
+        parts += ["## Figures\n", "\n".join(f"- [{Path(link).stem}]({link})"
+                                            for link in figure_links) + "\n"]
+    return "\n".join(parts)
+
+
+def write_report(metrics_by_controller: Mapping[str, Mapping], out_dir: Path,
+                 scenario_name: str, sampling_note: str, *,
+                 figure_paths: Sequence[Path] | None = None,
+                 sampling_key: str = PAPER_SAMPLING.key) -> list[Path]:
+    """Write metrics.json, table_iv.md, table_iv.csv and report.md into out_dir; returns
+    their paths. report.md shows the `sampling_key` sampling beside the paper's table and
+    links `figure_paths` (default: the PNG files already under out_dir)."""
+    out_dir = Path(out_dir)
+    if sampling_key not in _sampling_keys(metrics_by_controller):
+        raise KeyError(f"metrics have no sampling '{sampling_key}' for every controller "
+                       f"(shared: {_sampling_keys(metrics_by_controller)})")
+    if figure_paths is None:
+        figure_paths = sorted(out_dir.rglob("*.png"))
+    links = [os.path.relpath(Path(p).resolve(), out_dir.resolve()) for p in figure_paths]
+    document = {"scenario": scenario_name, "sampling_note": sampling_note,
+                "controllers": {c: metrics_by_controller[c]
+                                for c in _controllers(metrics_by_controller)}}
+    contents = {
+        "metrics.json": json.dumps(document, indent=2, allow_nan=False) + "\n",
+        "table_iv.md": table_iv_markdown(metrics_by_controller),
+        "table_iv.csv": table_iv_csv(metrics_by_controller),
+        "report.md": report_markdown(metrics_by_controller, scenario_name, sampling_note,
+                                     sampling_key, links),
+    }
+    return [write_text_atomic(out_dir / name, text) for name, text in contents.items()]
