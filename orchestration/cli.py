@@ -95,7 +95,7 @@ def make_parser() -> argparse.ArgumentParser:
                          help="reference folder (default: regression/)")
     regress.add_argument("--update", action="store_true",
                          help="write the references from this run instead of comparing")
-    regress.set_defaults(stop_time=None)
+    regress.set_defaults(scenario=None)  # all scenarios unless one is named
     commands.add_parser("build", help="build the stale FMUs and SSP archives")
     return parser
 
@@ -142,8 +142,7 @@ def command_run(args) -> int:
 def command_regress(args) -> int:
     from orchestration.regression import compare_to_reference, format_differences, \
         write_reference
-    stop_time = args.stop_time or REGRESSION_STOP_TIME
-    args.stop_time = stop_time
+    args.stop_time = args.stop_time or REGRESSION_STOP_TIME
     failures = 0
     for scenario in ([args.scenario] if args.scenario else SCENARIOS):
         args.scenario = scenario

@@ -1,0 +1,602 @@
+"""SSP systems (orchestration/ssp_build.py) and the SSP master (orchestration/ssp_master.py).
+
+The master is exercised on archives written by ssp_build from the real plant and stand-in
+trajectory and controller FMUs (built here, in a temporary folder, with the interface of
+interfaces.md), so these tests do not wait for the real controllers; the real archives are
+checked when their FMUs exist.
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+import subprocess
+import sys
+import textwrap
+import zipfile
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from lxml import etree
+
+from auvmslib.plant import PlantSettings
+from orchestration import build, ssp_build
+from orchestration.ssp_master import NS, SspError, SspSimulationError, SspSystem, \
+    SspUnsupported, simulate_ssp, validate_against_schema, write_csv
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+
+STUB_TRAJECTORY = '''
+import math
+from pythonfmu import Fmi2Causality
+from auvmsfmi.slave import AuvmsSlave
+
+class StubTrajectory(AuvmsSlave):
+    """Stand-in for TaskTrajectory: a slow drift with a wobble."""
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for name, unit in (("xd", "m"), ("yd", "m"), ("vxd", "m/s"), ("vyd", "m/s"),
+                           ("axd", "m/s2"), ("ayd", "m/s2")):
+            self.declare(name, Fmi2Causality.output, 0.0, unit)
+        self.declare("profile", Fmi2Causality.parameter, 1)
+        self.start = 0.0
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self.start = start_time
+    def exit_initialization_mode(self):
+        self._publish(self.start)
+    def step(self, t, h):
+        self._publish(t + h)
+    def _publish(self, t):
+        v = self.values
+        v["xd"], v["vxd"], v["axd"] = 2.5 + 0.05 * t, 0.05, 0.0
+        v["yd"], v["vyd"], v["ayd"] = 0.5 + 0.1 * math.sin(t), 0.1 * math.cos(t), -0.1 * math.sin(t)
+'''
+
+STUB_CONTROLLER = '''
+from pythonfmu import Fmi2Causality
+from auvmsfmi.slave import AuvmsSlave
+
+INPUTS = (("xd", "m"), ("yd", "m"), ("vxd", "m/s"), ("vyd", "m/s"), ("axd", "m/s2"),
+          ("ayd", "m/s2"), ("x_m", "m"), ("y_m", "m"), ("psi_m", "rad"), ("u_m", "m/s"),
+          ("v_m", "m/s"), ("r_m", "rad/s"), ("q1_m", "rad"), ("q2_m", "rad"),
+          ("dq1_m", "rad/s"), ("dq2_m", "rad/s"))
+OUTPUTS = (*[(f"thrust_cmd_{i}", "N") for i in range(1, 5)], ("tau_cmd_1", "N.m"),
+           ("tau_cmd_2", "N.m"), ("fx_task", "N"), ("fy_task", "N"), ("ee_x_m", "m"),
+           ("ee_y_m", "m"), ("dist_est_x", "N"), ("dist_est_y", "N"))
+
+class StubController(AuvmsSlave):
+    """Stand-in with the controllers' interface: a PD law on the vehicle position."""
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for name, unit in INPUTS:
+            self.declare(name, Fmi2Causality.input, 0.0, unit)
+        for name, unit in OUTPUTS:
+            self.declare(name, Fmi2Causality.output, 0.0, unit)
+        self.declare("model_scale", Fmi2Causality.parameter, 1.0, "1")
+        self.declare("kp", Fmi2Causality.parameter, 40.0, "N/m")
+        self.declare("fail_from", Fmi2Causality.parameter, 1e9, "s")
+    def exit_initialization_mode(self):
+        self._control()
+    def step(self, t, h):
+        if t >= self.values["fail_from"]:
+            self.fail(f"stand-in failure requested from t = {self.values['fail_from']}")
+        self._control()
+    def _control(self):
+        v = self.values
+        v["ee_x_m"], v["ee_y_m"] = v["x_m"] + 0.933, v["y_m"] + 0.65
+        v["fx_task"] = v["model_scale"] * (v["kp"] * (v["xd"] - v["ee_x_m"]) - 60 * v["u_m"])
+        v["fy_task"] = v["model_scale"] * (v["kp"] * (v["yd"] - v["ee_y_m"]) - 60 * v["v_m"])
+        for i in (1, 2):
+            v[f"thrust_cmd_{i}"] = v["fx_task"] / 2
+            v[f"thrust_cmd_{i + 2}"] = v["fy_task"] / 2
+            v[f"tau_cmd_{i}"] = -0.5 * v[f"dq{i}_m"]
+'''
+
+
+def _build_stub(source: str, name: str, directory: Path) -> Path:
+    """Build a stand-in FMU the way orchestration/build.py builds ours (separate process)."""
+    script = directory / f"{name}.py"
+    script.write_text(textwrap.dedent(source))
+    packages = [str(p) for p in build.BUNDLED_PACKAGES]
+    result = subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script),
+                             "-d", str(directory), *packages], capture_output=True, text=True,
+                            env={"PYTHONPATH": str(PROJECT_ROOT / "fmus" / "common"),
+                                 "PATH": "/usr/bin:/bin"})
+    assert result.returncode == 0, result.stdout + result.stderr
+    fmu = directory / f"{name}.fmu"
+    build._install_shim(fmu, build.build_shim())  # refusals become fmi2Error, as in ours
+    return fmu
+
+
+@pytest.fixture(scope="session")
+def stub_fmus(plant_fmu, tmp_path_factory) -> dict[str, Path]:
+    directory = tmp_path_factory.mktemp("stub_fmus")
+    return {"trajectory": _build_stub(STUB_TRAJECTORY, "StubTrajectory", directory),
+            "controller": _build_stub(STUB_CONTROLLER, "StubController", directory),
+            "plant": plant_fmu}
+
+
+@pytest.fixture(scope="session")
+def stub_ssp(stub_fmus, tmp_path_factory) -> Path:
+    target = tmp_path_factory.mktemp("stub_ssp") / "auvms_stub.ssp"
+    return ssp_build.write_ssp(target, "auvms_stub", "stand-in system", stub_fmus)
+
+
+@pytest.fixture
+def unpacked(stub_ssp, tmp_path) -> Path:
+    """An unpacked copy of the stand-in archive, for tests that edit its files."""
+    folder = tmp_path / "unpacked"
+    with zipfile.ZipFile(stub_ssp) as archive:
+        archive.extractall(folder)
+    return folder
+
+
+def _edit_ssd(folder: Path, old: str, new: str, name: str = "SystemStructure.ssd") -> None:
+    path = folder / name
+    text = path.read_text()
+    assert old in text, f"{old!r} not in {name}"
+    path.write_text(text.replace(old, new, 1))
+
+
+# -- the generated files -----------------------------------------------------------------------
+def _archive_xml(archive: zipfile.ZipFile, suffix: str):
+    return [(n, etree.fromstring(archive.read(n))) for n in archive.namelist()
+            if n.endswith(suffix)]
+
+
+def test_every_ssd_and_ssv_validates_and_the_archive_holds_what_it_references(stub_ssp):
+    with zipfile.ZipFile(stub_ssp) as archive:
+        names = set(archive.namelist())
+        ssds = _archive_xml(archive, ".ssd")
+        ssvs = _archive_xml(archive, ".ssv")
+    assert sorted(n for n, _ in ssds) == ["SystemStructure.ssd", "nominal.ssd", "paper.ssd"]
+    assert sorted(n for n, _ in ssvs) == ["resources/controller.nominal.ssv",
+                                          "resources/controller.paper.ssv",
+                                          "resources/plant.nominal.ssv",
+                                          "resources/plant.paper.ssv"]
+    for name, root in ssds:
+        validate_against_schema(root, "ssd", name)
+        referenced = {e.get("source") for e in root.iter(f"{{{NS['ssd']}}}Component",
+                                                         f"{{{NS['ssd']}}}ParameterBinding")}
+        assert referenced <= names, f"{name} references {referenced - names}"
+    for name, root in ssvs:
+        validate_against_schema(root, "ssv", name)
+    assert names == {"SystemStructure.ssd", "nominal.ssd", "paper.ssd",
+                     *(n for n, _ in ssvs), "resources/StubTrajectory.fmu",
+                     "resources/StubController.fmu", "resources/AuvmsPlant.fmu"}
+
+
+def test_the_ssd_has_the_contract_connections_units_and_libcosim_step_annotation(stub_ssp):
+    with zipfile.ZipFile(stub_ssp) as archive:
+        root = etree.fromstring(archive.read("SystemStructure.ssd"))
+    # libcosim reads the file with literal prefixes (boost property_tree, no namespaces).
+    assert root.nsmap == {p: NS[p] for p in ("ssd", "ssc", "ssv", "osp")}
+    connections = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
+                    c.get("endConnector")) for c in root.iterfind(".//ssd:Connection", NS)}
+    assert connections == set(ssp_build.CONNECTIONS) and len(connections) == 22
+    step = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation"
+                     "[@type='com.opensimulationplatform']/osp:Algorithm/"
+                     "osp:FixedStepAlgorithm", NS)
+    assert float(step.get("baseStepSize")) == 0.01
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    assert (float(experiment.get("startTime")), float(experiment.get("stopTime"))) == (0, 180)
+    units = {u.get("name"): u.find("ssc:BaseUnit", NS).attrib
+             for u in root.iterfind("ssd:Units/ssc:Unit", NS)}
+    assert units["N.m"] == {"kg": "1", "m": "2", "s": "-2"}
+    plant = root.find(".//ssd:Component[@name='plant']", NS)
+    x_m = plant.find("ssd:Connectors/ssd:Connector[@name='x_m']", NS)
+    assert x_m.get("kind") == "output" and x_m.find("ssc:Real", NS).get("unit") == "m"
+    noise = plant.find("ssd:Connectors/ssd:Connector[@name='noise_enabled']", NS)
+    assert noise.get("kind") == "parameter" and noise.find("ssc:Boolean", NS) is not None
+    used = {c.find("*").get("unit") for c in root.iterfind(".//ssd:Connector", NS)} - {None}
+    assert used == set(units)
+    bindings = [b.get("source") for b in plant.iterfind(".//ssd:ParameterBinding", NS)]
+    assert bindings == ["resources/plant.nominal.ssv", "resources/plant.paper.ssv"]
+
+
+def _parameter_set(name: str) -> dict[str, object]:
+    root = etree.parse(str(ssp_build.PARAMETER_SET_DIR / name)).getroot()
+    values = {}
+    for parameter in root.iterfind("ssv:Parameters/ssv:Parameter", NS):
+        element = parameter[0]
+        kind, text = etree.QName(element).localname, element.get("value")
+        values[parameter.get("name")] = float(text) if kind == "Real" else \
+            int(text) if kind == "Integer" else text == "true"
+    return values
+
+
+def test_parameter_sets_hold_the_scenarios_of_parameters_md():
+    nominal, paper = _parameter_set("plant.nominal.ssv"), _parameter_set("plant.paper.ssv")
+    assert nominal.keys() == paper.keys()
+    initial = {f.name: f.default for f in fields(PlantSettings)
+               if f.name in ("x0", "y0", "psi0", "q1_0", "q2_0")}
+    assert {k: nominal[k] for k in initial} == initial == {k: paper[k] for k in initial}
+    assert paper["current_x"] == 0.2 and paper["current_y"] == 0.1
+    assert [paper[f"dist_{a}"] for a in ("X", "Y", "N", "tau1", "tau2")] == \
+        [10, 5, 0.5, 0.2, 0.1]
+    assert paper["noise_enabled"] is True and paper["noise_seed"] == 1
+    assert (paper["noise_pos_mean"], paper["noise_pos_std"]) == (0.01, 0.01)
+    assert paper["noise_ang_std"] == math.radians(0.2)
+    assert not nominal["noise_enabled"] and nominal["current_x"] == nominal["dist_X"] == 0
+    assert _parameter_set("controller.nominal.ssv") == {"model_scale": 1.0}
+    assert _parameter_set("controller.paper.ssv") == {"model_scale": 0.8}
+
+
+def test_the_archive_is_rebuilt_only_when_an_input_changed(stub_fmus, tmp_path):
+    first = ssp_build.write_ssp(tmp_path / "a.ssp", "auvms_stub", "x", stub_fmus).read_bytes()
+    second = ssp_build.write_ssp(tmp_path / "b.ssp", "auvms_stub", "x", stub_fmus).read_bytes()
+    assert first == second  # deterministic, so the digest stamp is meaningful
+    sets = tmp_path / "sets"
+    shutil.copytree(ssp_build.PARAMETER_SET_DIR, sets)
+    before = ssp_build.input_digest(stub_fmus, sets)
+    (sets / "controller.paper.ssv").write_text(
+        (sets / "controller.paper.ssv").read_text().replace('"0.8"', '"0.7"'))
+    assert ssp_build.input_digest(stub_fmus, sets) != before
+
+
+def test_a_parameter_set_naming_an_unknown_parameter_is_refused_at_build(stub_fmus, tmp_path):
+    sets = tmp_path / "sets"
+    shutil.copytree(ssp_build.PARAMETER_SET_DIR, sets)
+    path = sets / "controller.paper.ssv"
+    path.write_text(path.read_text().replace('name="model_scale"', 'name="model_scael"'))
+    with pytest.raises(ssp_build.SspBuildError, match="'model_scael' is not a Real parameter"):
+        ssp_build.write_ssp(tmp_path / "x.ssp", "auvms_stub", "x", stub_fmus, sets)
+
+
+@pytest.mark.parametrize("controller", sorted(ssp_build.CONTROLLER_MODELS))
+def test_the_real_archives_validate(controller, tmp_path):
+    fmus = ssp_build.system_fmus(controller)
+    absent = [m for m in (ssp_build.TRAJECTORY_MODEL, ssp_build.CONTROLLER_MODELS[controller])
+              if m not in build.FMU_SOURCES]
+    if absent:
+        pytest.skip(f"no FMU source yet for {', '.join(absent)}")
+    for model in (ssp_build.TRAJECTORY_MODEL, ssp_build.CONTROLLER_MODELS[controller],
+                  ssp_build.PLANT_MODEL):
+        if build.is_stale(model):
+            build.build_fmu(model)
+    target = ssp_build.write_ssp(tmp_path / f"auvms_{controller}.ssp", f"auvms_{controller}",
+                                 "x", fmus)
+    with SspSystem(target) as system:
+        assert system.parameter_set_names == ["nominal", "paper"]
+        assert system.step_size == 0.01 and system.stop_time == 180.0
+
+
+# -- the master ---------------------------------------------------------------------------------
+def _hand_loop(fmus: dict[str, Path], parameters: dict[str, dict], stop: float, h: float):
+    """The documented scheme written out plainly: FMPy's per-variable API, no SSP."""
+    slaves, descriptions = {}, {}
+    for name, path in fmus.items():
+        description = read_model_description(path)
+        slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(path),
+                          modelIdentifier=description.coSimulation.modelIdentifier,
+                          instanceName=name)
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0, stopTime=stop)
+        variables = {v.name: v for v in description.modelVariables}
+        for key, value in parameters.get(name, {}).items():
+            setter = {"Real": slave.setReal, "Integer": slave.setInteger,
+                      "Boolean": slave.setBoolean}[variables[key].type]
+            setter([variables[key].valueReference], [value])
+        slaves[name], descriptions[name] = slave, variables
+
+    def vr(component, name):
+        return [descriptions[component][name].valueReference]
+
+    def exchange():
+        values = [slaves[s].getReal(vr(s, a))[0] for s, a, _, _ in ssp_build.CONNECTIONS]
+        for (_, _, e, b), value in zip(ssp_build.CONNECTIONS, values):
+            slaves[e].setReal(vr(e, b), [value])
+
+    def row(t):
+        return [t] + [slaves[c].getReal([v.valueReference])[0]
+                      for c in fmus for v in descriptions[c].values()
+                      if v.causality == "output" and v.type == "Real"]
+
+    for slave in slaves.values():
+        slave.enterInitializationMode()
+    for _ in slaves:
+        exchange()
+    for slave in slaves.values():
+        slave.exitInitializationMode()
+    exchange()
+    rows, n = [row(0.0)], round(stop / h)
+    for k in range(n):
+        for slave in slaves.values():
+            slave.doStep(k * h, h)
+        exchange()
+        rows.append(row((k + 1) * h))
+    for slave in slaves.values():
+        slave.terminate()
+        slave.freeInstance()
+    return np.array(rows)
+
+
+def test_master_equals_a_hand_written_loop_bit_for_bit(stub_ssp, stub_fmus):
+    with SspSystem(stub_ssp) as system:
+        result = system.simulate(parameter_set="paper", stop_time=1.0, progress=False)
+    paper = {"plant": _parameter_set("plant.paper.ssv"),
+             "controller": _parameter_set("controller.paper.ssv")}
+    expected = _hand_loop(stub_fmus, paper, 1.0, 0.01)
+    real_fields = [n for n in result.dtype.names if result.dtype[n].kind == "f"]
+    assert len(real_fields) == expected.shape[1]
+    assert np.array_equal(np.column_stack([result[n] for n in real_fields]), expected)
+    # Labelled with the time its values belong to: row k is t = k h, starting at the
+    # initial state (FMPy's simulate_ssp labels one step early).
+    assert np.array_equal(result["time"], np.arange(101) * 0.01)
+    assert result["plant.x"][0] == PlantSettings().x0
+    assert result["trajectory.xd"][50] == 2.5 + 0.05 * 0.5
+    assert np.ptp(result["plant.x_m"]) > 1e-3   # the loop does move the vehicle
+
+
+def test_parameter_sets_are_chosen_by_name_like_libcosim(stub_ssp):
+    with SspSystem(stub_ssp) as system:
+        assert system.parameter_set_names == ["nominal", "paper"]
+        assert system.parameter_values()["plant.current_x"] == 0.0          # first binding
+        paper = system.parameter_values("paper")
+        assert paper["plant.current_x"] == 0.2 and paper["controller.model_scale"] == 0.8
+        assert paper["plant.noise_enabled"] is True and paper["plant.noise_seed"] == 1
+        with pytest.raises(SspError, match=r"unknown parameter set 'papr' \(this system has: "
+                                           r"'nominal', 'paper'\)"):
+            system.simulate(parameter_set="papr", stop_time=0.02)
+    with SspSystem(stub_ssp, ssd_name="paper.ssd") as variant:
+        assert variant.parameter_set_names == ["paper"]
+        assert variant.parameter_values()["plant.current_y"] == 0.1
+
+
+def _short_run(path, **options) -> np.ndarray:
+    with SspSystem(path) as system:
+        return system.simulate(stop_time=0.02, progress=False, **options)
+
+
+def test_parameter_sets_and_overrides_reach_the_fmus(stub_ssp, stub_fmus):
+    nominal = _short_run(stub_ssp)
+    paper = _short_run(stub_ssp, parameter_set="paper")
+    override = _short_run(stub_ssp, parameter_set="paper",
+                         parameters={"plant.x0": 1.0, "controller.model_scale": 0.5})
+    # x0 moves the recorded true state; noise and current change the measurements.
+    assert nominal["plant.x"][0] == PlantSettings().x0 and override["plant.x"][0] == 1.0
+    assert nominal["plant.x_m"][-1] != paper["plant.x_m"][-1]
+    assert override["controller.fx_task"][1] != paper["controller.fx_task"][1]
+    # current_x read back from the FMU itself, set exactly as the master sets it
+    with SspSystem(stub_ssp) as system:
+        values = system.parameter_values("paper")
+    description = read_model_description(stub_fmus["plant"])
+    reference = {v.name: v.valueReference for v in description.modelVariables}
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=extract(stub_fmus["plant"]),
+                      modelIdentifier="AuvmsPlant", instanceName="readback")
+    slave.instantiate()
+    slave.setReal([reference["current_x"]], [values["plant.current_x"]])
+    assert slave.getReal([reference["current_x"]]) == [0.2]
+    slave.freeInstance()
+
+
+def test_output_interval_inputs_and_csv(stub_ssp, tmp_path):
+    with SspSystem(stub_ssp) as system:
+        every = system.simulate(stop_time=0.1, progress=False, record_inputs=True)
+        thinned = system.simulate(stop_time=0.1, progress=False, output_interval=3)
+    assert np.allclose(thinned["time"], [0, 0.03, 0.06, 0.09, 0.1])
+    assert np.array_equal(thinned["plant.x"], every["plant.x"][[0, 3, 6, 9, 10]])
+    assert "plant.thrust_cmd_1" in every.dtype.names and "plant.thrust_cmd_1" not in \
+        thinned.dtype.names
+    assert np.array_equal(every["plant.thrust_cmd_1"], every["controller.thrust_cmd_1"])
+    assert every.dtype["plant.x"] == np.float64
+    write_csv(every, tmp_path / "run.csv")
+    back = np.genfromtxt(tmp_path / "run.csv", delimiter=",", names=True, deletechars="")
+    assert back.dtype.names == every.dtype.names
+    assert np.array_equal(back["plant.x_m"], every["plant.x_m"])
+
+
+def test_linear_transformation_on_a_connection(unpacked):
+    _edit_ssd(unpacked, 'startConnector="thrust_cmd_1" endElement="plant" '
+                        'endConnector="thrust_cmd_1"/>',
+              'startConnector="thrust_cmd_1" endElement="plant" endConnector="thrust_cmd_1">'
+              '<ssc:LinearTransformation factor="2" offset="0.5"/></ssd:Connection>')
+    result = simulate_ssp(unpacked, stop_time=0.05, progress=False, record_inputs=True)
+    assert np.array_equal(result["plant.thrust_cmd_1"],
+                          2 * result["controller.thrust_cmd_1"] + 0.5)
+
+
+def test_inline_parameter_values_with_a_prefix(unpacked):
+    _edit_ssd(unpacked, '<ssd:ParameterBinding source="resources/plant.paper.ssv" '
+                        'description="parameter set \'paper\'"/>',
+              '<ssd:ParameterBinding source="resources/plant.paper.ssv"/>'
+              '<ssd:ParameterBinding prefix="noise_"><ssd:ParameterValues>'
+              '<ssv:ParameterSet version="1.0" name="inline"><ssv:Parameters>'
+              '<ssv:Parameter name="seed"><ssv:Integer value="7"/></ssv:Parameter>'
+              '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
+              '</ssd:ParameterBinding>')
+    with SspSystem(unpacked) as system:
+        assert system.parameter_set_names == ["nominal", "paper", "inline"]
+        assert system.parameter_values("inline") == {"plant.noise_seed": 7}
+
+
+def test_progress_line_on_request_only(stub_ssp, capsys):
+    with SspSystem(stub_ssp) as system:
+        system.simulate(stop_time=0.02, progress=True)
+        shown = capsys.readouterr().err
+        system.simulate(stop_time=0.02, progress=False)
+        quiet = capsys.readouterr().err
+    assert re.fullmatch(r"\r\[ssp\] auvms_stub: t = 0.02 s of 0.02 s \(100 %\)"
+                        r"(, [0-9.]+x real time)?\n", shown)
+    assert quiet == ""
+
+
+LIBCOSIM_RUN = """
+import json, sys
+from fmpy import read_model_description
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+log_output_level(CosimLogLevel.ERROR)
+folder, ssd, steps = sys.argv[1], sys.argv[2], int(sys.argv[3])
+execution = CosimExecution.from_ssp_file(f"{folder}/{ssd}")
+observer = CosimObserver.create_last_value()
+execution.add_observer(observer)
+execution.step(steps)
+values = {}
+for component, fmu in (("plant", "AuvmsPlant"), ("controller", "StubController")):
+    index = execution.slave_index_from_instance_name(component)
+    for v in read_model_description(f"{folder}/resources/{fmu}.fmu").modelVariables:
+        if v.type == "Real" and v.causality in ("output", "parameter"):
+            values[f"{component}.{v.name}"] = observer.last_real_values(index, [v.valueReference])[0]
+print(json.dumps(values), flush=True)
+"""
+
+
+def _libcosim_values(folder: Path, ssd: str, steps: int) -> dict[str, float]:
+    """Run libcosim (libcosimpy) in a child process: pythonfmu FMUs and two hosts in one
+    process do not mix. Its teardown sometimes aborts after the values are printed, so the
+    values count, not the exit status."""
+    run = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(folder), ssd, str(steps)],
+                         capture_output=True, text=True, timeout=120)
+    lines = [line for line in run.stdout.splitlines() if line.startswith("{")]
+    assert lines, f"libcosim printed no values (exit {run.returncode}): {run.stderr[-2000:]}"
+    return json.loads(lines[-1])
+
+
+@pytest.mark.parametrize("ssd, parameter_set", [("SystemStructure.ssd", None),
+                                                ("paper.ssd", "paper")])
+def test_libcosim_runs_the_same_parameter_set_as_the_master(unpacked, ssd, parameter_set):
+    theirs = _libcosim_values(unpacked, ssd, steps=5)
+    with SspSystem(unpacked) as system:
+        ours = system.simulate(parameter_set=parameter_set, stop_time=0.05, progress=False)[-1]
+        values = system.parameter_values(parameter_set)
+    assert theirs["plant.current_x"] == values["plant.current_x"] == \
+        (0.2 if parameter_set else 0.0)
+    assert theirs["controller.model_scale"] == values["controller.model_scale"]
+    outputs = [k for k in theirs if k in ours.dtype.names]
+    assert len(outputs) > 40
+    # Equal up to rounding: the plant's numpy arithmetic is not reproducible to the last bit
+    # across hosts (observed: 1-ulp differences in velocities after a few steps).
+    assert np.allclose([ours[k] for k in outputs], [theirs[k] for k in outputs],
+                       rtol=1e-12, atol=1e-15)
+
+
+def test_a_variant_ssd_equals_its_named_set(stub_ssp):
+    with SspSystem(stub_ssp) as system:
+        named = system.simulate(parameter_set="paper", stop_time=0.05, progress=False)
+    with SspSystem(stub_ssp, ssd_name="paper.ssd") as variant:
+        alone = variant.simulate(stop_time=0.05, progress=False)
+    assert named.dtype == alone.dtype
+    assert all(np.array_equal(named[n], alone[n]) for n in named.dtype.names)
+
+
+# -- bad input ----------------------------------------------------------------------------------
+def test_missing_and_corrupt_archives(tmp_path):
+    with pytest.raises(SspError, match="no such SSP file or folder"):
+        SspSystem(tmp_path / "absent.ssp")
+    corrupt = tmp_path / "corrupt.ssp"
+    corrupt.write_bytes(b"PK\x03\x04 this is not a zip")
+    with pytest.raises(SspError, match=r"corrupt.ssp: not a readable SSP archive \(zip\)"):
+        SspSystem(corrupt)
+    with pytest.raises(SspError, match=r"has no SystemStructure.ssd \(.ssd files present: none"):
+        SspSystem(tmp_path)
+
+
+@pytest.mark.parametrize("old, new, error, message", [
+    ('version="1.0"', 'version="one"', SspError,
+     r"SystemStructure.ssd does not conform to the SSP 1.0 ssd schema: line \d+: .*version"),
+    ('endConnector="thrust_cmd_2"', 'endConnector="thrust_cmd_9"', SspError,
+     r"connection controller.thrust_cmd_2 -> plant.thrust_cmd_9: component 'plant' has no "
+     r"connector 'thrust_cmd_9' \(not a variable of its FMU\)"),
+    ('endElement="plant" endConnector="thrust_cmd_2"', 'endElement="plnt" '
+     'endConnector="thrust_cmd_2"', SspError, "there is no component named 'plnt'"),
+    ('<ssd:Connector name="x_m" kind="output"', '<ssd:Connector name="x_mm" kind="output"',
+     SspError, r"component 'plant', connector 'x_mm': 'x_mm' is not a variable of component "
+               r"'plant' \(resources/AuvmsPlant.fmu\)"),
+    ('<ssc:Real unit="m"/>', '<ssc:Real unit="mm"/>', SspUnsupported,
+     "unit conversion between the connector's unit 'mm' and the FMU's 'm'"),
+    ('<ssd:Connections>', '<ssd:Connections><ssd:Connection startElement="plant" '
+     'startConnector="x" endElement="controller" endConnector="x_m"/>', SspError,
+     r"input controller.x_m is already fed by plant.x"),
+    ('<ssd:Elements>', '<ssd:Elements><ssd:System name="inner"/>', SspUnsupported,
+     "element 'inner' is an ssd:System"),
+    ('<ssd:ParameterBinding source="resources/plant.nominal.ssv"',
+     '<ssd:ParameterBinding source="resources/plant.nominal.ssv"><ssd:ParameterMapping '
+     'source="map.ssm"/></ssd:ParameterBinding><ssd:ParameterBinding '
+     'source="resources/plant.nominal.ssv"', SspUnsupported, "ssd:ParameterMapping"),
+    ('<ssd:Connection startElement="trajectory" startConnector="xd" endElement="controller" '
+     'endConnector="xd"/>', '<ssd:Connection startElement="trajectory" startConnector="xd" '
+     'endElement="controller" endConnector="xd"><ssc:MapTransformation/></ssd:Connection>',
+     SspError, r"ssd schema"),
+    ('<ssd:Connection startElement="trajectory" startConnector="xd" endElement="controller" '
+     'endConnector="xd"/>', '<ssd:Connection startElement="trajectory" startConnector="xd" '
+     'endElement="controller" endConnector="xd"><ssc:IntegerMappingTransformation><ssc:MapEntry '
+     'source="1" target="2"/></ssc:IntegerMappingTransformation></ssd:Connection>',
+     SspUnsupported, "ssc:IntegerMappingTransformation is not supported"),
+    ('<ssd:Elements>', '<ssd:Elements><ssd:SignalDictionaryReference name="bus" '
+     'dictionary="signals"/>', SspUnsupported,
+     "element 'bus' is an ssd:SignalDictionaryReference"),
+    ('<osp:FixedStepAlgorithm', '<osp:VariableStepAlgorithm', SspUnsupported,
+     "holds osp:VariableStepAlgorithm; only osp:Algorithm/osp:FixedStepAlgorithm"),
+    ('source="resources/StubController.fmu"', 'source="resources/Nothing.fmu"', SspError,
+     "component 'controller': source 'resources/Nothing.fmu' does not exist"),
+    ('source="resources/StubController.fmu"', 'source="resources/StubController.fmu" '
+     'type="application/x-ssp-definition"', SspUnsupported,
+     "components of type 'application/x-ssp-definition' are not supported"),
+])
+def test_bad_system_descriptions_name_the_problem(unpacked, old, new, error, message):
+    _edit_ssd(unpacked, old, new)
+    with pytest.raises(error, match=message):
+        SspSystem(unpacked)
+
+
+def test_a_step_size_hint_other_than_the_step_is_refused(unpacked):
+    _edit_ssd(unpacked, '</ssd:ParameterBindings>\n      </ssd:Component>\n      '
+                        '<ssd:Component name="plant"',
+              '</ssd:ParameterBindings><ssd:Annotations><ssc:Annotation '
+              'type="com.opensimulationplatform"><osp:StepSizeHint value="0.05"/></ssc:Annotation>'
+              '</ssd:Annotations></ssd:Component><ssd:Component name="plant"')
+    with SspSystem(unpacked) as system:
+        with pytest.raises(SspUnsupported, match="component 'controller': osp:StepSizeHint 0.05 "
+                                                 r"differs from the step 0.01 \(multi-rate"):
+            system.simulate(stop_time=0.02)
+        assert len(system.simulate(stop_time=0.1, step_size=0.05, progress=False)) == 3
+
+
+def test_a_parameter_set_naming_an_unknown_variable(unpacked):
+    path = unpacked / "resources" / "plant.paper.ssv"
+    path.write_text(path.read_text().replace('name="current_x"', 'name="current_z"'))
+    with pytest.raises(SspError, match=r"parameter set 'paper' \(resources/plant.paper.ssv\): "
+                                       r"'current_z' is not a variable of component 'plant'"):
+        SspSystem(unpacked)
+
+
+def test_an_ssv_failing_the_schema(unpacked):
+    path = unpacked / "resources" / "controller.nominal.ssv"
+    path.write_text(path.read_text().replace('<ssv:Real value="1"/>', '<ssv:Real value="x"/>'))
+    with pytest.raises(SspError, match=r"parameter set resources/controller.nominal.ssv does "
+                                       r"not conform to the SSP 1.0 ssv schema"):
+        SspSystem(unpacked)
+
+
+def test_bad_run_requests(stub_ssp):
+    with SspSystem(stub_ssp) as system:
+        with pytest.raises(SspError, match=r"parameter override 'plant.x00': 'x00' is not a "
+                                           r"variable of component 'plant'"):
+            system.simulate(parameters={"plant.x00": 1.0}, stop_time=0.02)
+        with pytest.raises(SspError, match="parameter override 'plant.x_m': not a parameter"):
+            system.simulate(parameters={"plant.x_m": 1.0}, stop_time=0.02)
+        with pytest.raises(SspError, match="not a whole number of steps"):
+            system.simulate(stop_time=0.015)
+        with pytest.raises(SspError, match="step size -0.01 refused"):
+            system.simulate(stop_time=1.0, step_size=-0.01)
+
+
+def test_an_fmu_error_during_the_run_names_component_and_time(stub_ssp):
+    with SspSystem(stub_ssp) as system:
+        with pytest.raises(SspSimulationError, match=r"component 'plant' \(AuvmsPlant\) failed "
+                                                     r"while setting parameters: .*l1"):
+            system.simulate(parameters={"plant.l1": -1.0}, stop_time=0.02, progress=False)
+        with pytest.raises(SspSimulationError, match=r"component 'controller' \(StubController\) "
+                                                     r"failed in the step from t = 0.03 s: "
+                                                     r"stand-in failure requested from t = 0.025$"):
+            system.simulate(parameters={"controller.fail_from": 0.025}, stop_time=0.05,
+                            progress=False)
+        # the instances of the failed run were freed: the system runs again
+        assert len(system.simulate(stop_time=0.02, progress=False)) == 3
