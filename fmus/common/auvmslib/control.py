@@ -26,7 +26,7 @@ import numpy as np
 
 from .dynamics import AuvmsDynamics, end_effector, end_effector_jacobian, \
     end_effector_jdot_qd, thruster_matrix
-from .parameters import NONNEGATIVE, POSITIVE, PlantParameters, check_value, param_field, \
+from .parameters import NONNEGATIVE, POSITIVE, PlantParameters, param_field, validate_fields, \
     validate_parameters
 
 # Plant parameters that describe the plant's integration, sensors and actuator lags: the
@@ -53,9 +53,7 @@ class TaskControlSettings:
                                     NONNEGATIVE)
 
     def validate(self) -> "TaskControlSettings":
-        for f in fields(self):
-            check_value(f.name, getattr(self, f.name), f.metadata["requirement"])
-        return self
+        return validate_fields(self)
 
 
 @dataclass

@@ -8,21 +8,13 @@ states are plain arrays in `state` so that a host can save and restore them.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
 from .control import TaskState
 from .fuzzy import cflc_output, siflc_u
-from .parameters import NONNEGATIVE, POSITIVE, check_value, param_field
-
-
-def _validate(settings):
-    for f in fields(settings):
-        value = getattr(settings, f.name)
-        if f.type in ("float", float):
-            check_value(f.name, value, f.metadata["requirement"])
-    return settings
+from .parameters import NONNEGATIVE, POSITIVE, param_field, validate_fields
 
 
 @dataclass(frozen=True)
@@ -45,7 +37,7 @@ class RsiflcLaw:
     Settings = RsiflcSettings
 
     def __init__(self, settings: RsiflcSettings = RsiflcSettings()):
-        self.settings = _validate(settings)
+        self.settings = validate_fields(settings)
         self.state = {"integral_e": np.zeros(2), "upsilon": np.zeros(2)}
 
     def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -82,7 +74,7 @@ class CflcLaw:
     Settings = CflcSettings
 
     def __init__(self, settings: CflcSettings = CflcSettings()):
-        self.settings = _validate(settings)
+        self.settings = validate_fields(settings)
         self.state = {}
 
     def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -109,7 +101,7 @@ class SmcLaw:
     Settings = SmcSettings
 
     def __init__(self, settings: SmcSettings = SmcSettings()):
-        self.settings = _validate(settings)
+        self.settings = validate_fields(settings)
         self.state = {}
 
     def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -139,7 +131,7 @@ class PidLaw:
     Settings = PidSettings
 
     def __init__(self, settings: PidSettings = PidSettings()):
-        self.settings = _validate(settings)
+        self.settings = validate_fields(settings)
         self.state = {"integral_e": np.zeros(2)}
 
     def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:

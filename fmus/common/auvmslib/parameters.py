@@ -121,11 +121,19 @@ def check_value(name: str, value: float, requirement: str) -> None:
         raise ParameterError(name, value, REQUIREMENT_TEXT[requirement])
 
 
+def validate_fields(settings):
+    """Check every Real field of a param_field dataclass against its requirement; returns
+    `settings` (Boolean and Integer fields are taken as they are)."""
+    for f in fields(settings):
+        if f.type in ("float", float):
+            check_value(f.name, getattr(settings, f.name), f.metadata["requirement"])
+    return settings
+
+
 def validate_parameters(params: PlantParameters) -> PlantParameters:
     """Check every parameter against its requirement; the hydrodynamic derivatives must also
     have the signs of a passive vehicle (added mass and damping coefficients <= 0)."""
-    for f in fields(params):
-        check_value(f.name, getattr(params, f.name), f.metadata["requirement"])
+    validate_fields(params)
     for name in ("X_udot", "Y_vdot", "N_rdot", "X_u", "Y_v", "N_r", "X_uu", "Y_vv", "N_rr"):
         if getattr(params, name) > 0:
             raise ParameterError(name, getattr(params, name),

@@ -12,12 +12,12 @@ sample, so the noise sequence does not depend on the communication step.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
 from .dynamics import N_THRUSTERS, AuvmsDynamics, end_effector, end_effector_jacobian
-from .parameters import NONNEGATIVE, PlantParameters, check_value, param_field, \
+from .parameters import NONNEGATIVE, PlantParameters, param_field, validate_fields, \
     validate_parameters
 
 N_JOINTS = 2
@@ -80,11 +80,7 @@ class PlantSettings:
     dq2_0: float = param_field(0.0, "rad/s", "initial joint 2 rate")
 
     def validate(self) -> "PlantSettings":
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.type in ("float", float):
-                check_value(f.name, value, f.metadata["requirement"])
-        return self
+        return validate_fields(self)
 
     @property
     def disturbance(self) -> np.ndarray:

@@ -27,13 +27,13 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from enum import IntEnum
 from typing import NamedTuple
 
 import numpy as np
 
-from .parameters import POSITIVE, ParameterError, check_value, param_field
+from .parameters import POSITIVE, ParameterError, param_field, validate_fields
 
 SEGMENT_DURATION = 30.0  # s, every segment of the loop
 ARC_RATE_DEG = 3.0  # deg/s: each arc of the loop turns 90 deg in one segment
@@ -86,9 +86,7 @@ class TrajectorySettings:
     def __post_init__(self):
         if self.profile not in list(Profile):
             raise ParameterError("profile", self.profile, f"one of {PROFILE_CHOICES}")
-        for f in fields(self):
-            if f.name != "profile":
-                check_value(f.name, getattr(self, f.name), f.metadata["requirement"])
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
