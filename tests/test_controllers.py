@@ -265,3 +265,24 @@ def test_non_finite_controller_inputs_give_fmi2_error(name):
         assert controller.errors()[0].text.startswith(f"{name} = inf refused")
         controller.set(**{name: 0.0})  # the instance still works
         controller.fmu.doStep(0.0, 0.01)
+
+
+def test_every_fmu_can_be_instantiated_again_in_one_process():
+    """pythonfmu 0.7.0 crashed the host at the second fmi2Instantiate of an adapter module
+    without functions (controller_slave.py); run in a child so a crash fails only this test."""
+    import subprocess
+    import sys
+    script = (
+        "import sys; sys.path[:0] = ['tests', '.']\n"
+        "from fmu_helpers import RecordedFmu\n"
+        "from orchestration.build import FMU_SOURCES, fmu_path\n"
+        "for name in FMU_SOURCES:\n"
+        "    for _ in range(3):\n"
+        "        with RecordedFmu(fmu_path(name)) as fmu:\n"
+        "            fmu.initialize()\n"
+        "            fmu.fmu.doStep(0.0, 0.01)\n"
+        "print('done')\n")
+    from orchestration.bootstrap import PROJECT_ROOT
+    result = subprocess.run([sys.executable, "-c", script], cwd=PROJECT_ROOT,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0 and result.stdout.strip() == "done", result.stderr[-2000:]
