@@ -1,0 +1,60 @@
+"""The same .ssp archives run in libcosim (libcosimpy) and in our master give the same results.
+
+Stated tolerance: the end-effector and vehicle positions after 20 s of the paper scenario
+agree within 1e-6 m (and angles within 1e-6 rad). The two engines exchange the same values at
+the same communication points, but the plant's numpy arithmetic is not reproducible to the
+last bit across the two hosts (1-ulp differences seen after a few steps), and a closed loop
+amplifies them slightly; positions are compared, not every last digit.
+"""
+import json
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+from orchestration.ssp_build import ssp_path
+from orchestration.ssp_master import SspSystem
+
+STOP_TIME = 20.0
+STEPS = 2000
+COMPARED = ("plant.ee_x", "plant.ee_y", "plant.x", "plant.y", "plant.psi", "plant.q1",
+            "plant.q2")
+TOLERANCE = 1e-6
+
+LIBCOSIM_RUN = """
+import json, sys
+from fmpy import read_model_description
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+log_output_level(CosimLogLevel.ERROR)
+folder, steps = sys.argv[1], int(sys.argv[2])
+execution = CosimExecution.from_ssp_file(f"{folder}/paper.ssd")
+observer = CosimObserver.create_last_value()
+execution.add_observer(observer)
+execution.step(steps)
+index = execution.slave_index_from_instance_name("plant")
+values = {}
+for v in read_model_description(f"{folder}/resources/AuvmsPlant.fmu").modelVariables:
+    if v.type == "Real" and v.causality == "output":
+        values["plant." + v.name] = observer.last_real_values(index, [v.valueReference])[0]
+print(json.dumps(values), flush=True)
+"""
+
+
+@pytest.mark.parametrize("controller", ["rsiflc", "cflc", "smc", "pid"])
+def test_libcosim_and_our_master_agree_on_a_20_s_paper_run(tmp_path, controller):
+    folder = tmp_path / controller
+    with zipfile.ZipFile(ssp_path(controller)) as archive:
+        archive.extractall(folder)
+    # libcosim in a child process: two FMU hosts in one process share pythonfmu's interpreter.
+    run = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(folder), str(STEPS)],
+                         capture_output=True, text=True, timeout=300)
+    lines = [line for line in run.stdout.splitlines() if line.startswith("{")]
+    assert lines, f"libcosim printed no values (exit {run.returncode}): {run.stderr[-2000:]}"
+    theirs = json.loads(lines[-1])
+    with SspSystem(folder) as system:
+        ours = system.simulate(parameter_set="paper", stop_time=STOP_TIME, progress=False)[-1]
+    for name in COMPARED:
+        assert abs(ours[name] - theirs[name]) < TOLERANCE, (name, ours[name], theirs[name])
