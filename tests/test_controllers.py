@@ -225,20 +225,26 @@ def test_controller_fmu_validates(model_name):
     assert validate_fmu(str(fmu_path(model_name))) == []
 
 
-@pytest.mark.parametrize("model_name", CONTROLLER_FMUS)
-@pytest.mark.parametrize("name, value, requirement", [
-    ("model_scale", 0.0, "> 0"), ("m_v", -5.0, "> 0"), ("posture_kd", -1.0, ">= 0"),
-    ("l1", float("nan"), "finite")])
-def test_meaningless_controller_parameters_give_fmi2_error(model_name, name, value,
-                                                           requirement):
+def refusals_in_initialization(model_name, name, value) -> list[str]:
+    """Set `name` = `value` in initialization mode through fmpy; it must give fmi2Error.
+    Returns the error messages the FMU logged."""
     with RecordedFmu(fmu_path(model_name)) as controller:
         controller.fmu.setupExperiment(startTime=0.0)
         controller.fmu.enterInitializationMode()
         with pytest.raises(FMICallException) as failure:
             controller.set(**{name: value})
         assert failure.value.status == STATUS_ERROR
-        (message,) = controller.errors()
-        assert message.text.startswith(f"{name} = {value!r} refused") and requirement in message.text
+        return [message.text for message in controller.errors()]
+
+
+@pytest.mark.parametrize("model_name", CONTROLLER_FMUS)
+@pytest.mark.parametrize("name, value, requirement", [
+    ("model_scale", 0.0, "> 0"), ("m_v", -5.0, "> 0"), ("posture_kd", -1.0, ">= 0"),
+    ("l1", float("nan"), "finite")])
+def test_meaningless_controller_parameters_give_fmi2_error(model_name, name, value,
+                                                           requirement):
+    (message,) = refusals_in_initialization(model_name, name, value)
+    assert message.startswith(f"{name} = {value!r} refused") and requirement in message
 
 
 @pytest.mark.parametrize("model_name, name, value", [
@@ -246,13 +252,7 @@ def test_meaningless_controller_parameters_give_fmi2_error(model_name, name, val
     ("CflcController", "e_scale", 0.0), ("SmcController", "boundary_layer", -0.1),
     ("PidController", "KP", -2.5)])
 def test_meaningless_gains_give_fmi2_error(model_name, name, value):
-    with RecordedFmu(fmu_path(model_name)) as controller:
-        controller.fmu.setupExperiment(startTime=0.0)
-        controller.fmu.enterInitializationMode()
-        with pytest.raises(FMICallException) as failure:
-            controller.set(**{name: value})
-        assert failure.value.status == STATUS_ERROR
-        assert f"{name} = {value!r} refused" in controller.errors()[0].text
+    assert f"{name} = {value!r} refused" in refusals_in_initialization(model_name, name, value)[0]
 
 
 @pytest.mark.parametrize("name", ["xd", "psi_m", "dq2_m"])
