@@ -100,12 +100,13 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _simulate(ssp: Path, args) -> "np.ndarray":
+def _simulate(ssp: Path, args, overrides: dict | None = None) -> "np.ndarray":
     from orchestration.ssp_master import SspSystem
     if not args.quiet:
         print(f"[run] {ssp.name}: scenario '{args.scenario}'", file=sys.stderr, flush=True)
     with SspSystem(ssp) as system:
-        return system.simulate(parameter_set=args.scenario, parameters=dict(args.set),
+        return system.simulate(parameter_set=args.scenario,
+                               parameters={**dict(args.set), **(overrides or {})},
                                stop_time=args.stop_time, step_size=args.step,
                                progress=not args.quiet)
 
@@ -140,8 +141,8 @@ def command_run(args) -> int:
 
 
 def command_regress(args) -> int:
-    from orchestration.regression import compare_to_reference, format_differences, \
-        write_reference
+    from orchestration.regression import SENSITIVITY_PERTURBATION, compare_to_reference, \
+        format_differences, rounding_sensitivity, write_reference
     args.stop_time = args.stop_time or REGRESSION_STOP_TIME
     failures = 0
     for scenario in ([args.scenario] if args.scenario else SCENARIOS):
@@ -149,7 +150,13 @@ def command_regress(args) -> int:
         for name, path in _systems(args).items():
             result = _simulate(path, args)
             if args.update:
-                for written in write_reference(result, scenario, name, args.references):
+                twin = _simulate(path, args, {"plant.x0": float(result["plant.x"][0])
+                                              * (1 + SENSITIVITY_PERTURBATION)})
+                sensitivity = rounding_sensitivity(result, twin)
+                if sensitivity:
+                    print(f"{scenario}/{name}: compared statistically: {sensitivity}")
+                for written in write_reference(result, scenario, name, args.references,
+                                               sensitivity=sensitivity):
                     print(f"wrote {written}")
                 continue
             differences = compare_to_reference(result, scenario, name, args.references)

@@ -10,9 +10,19 @@ Default tolerances, |actual - reference| <= atol + rtol |reference|, per quantit
 positions and angles rtol 1e-6, atol 1e-8 (m or rad); forces rtol 1e-6, atol 1e-6 N; the
 error metrics like positions, the control-input norm like forces; sample counts exactly.
 A run is deterministic (seeded noise, fixed steps), so on one machine it reproduces its
-reference bit for bit; the tolerances absorb libm and BLAS rounding differences across
-machines, which a stable closed loop keeps at round-off level. They are far below any
-physical effect (the paper's smallest error is 2e-4 m).
+reference bit for bit; the tolerances absorb rounding differences (libm, BLAS, the order of a
+sum), which a stable closed loop keeps at round-off level. They are far below any physical
+effect (the paper's smallest error is 2e-4 m).
+
+Not every closed loop keeps rounding at round-off level: sliding-mode control with a pure
+sign(sigma) and no sensor noise chatters, and a 1e-13 m change of the initial position moves
+its end effector by 0.6 mm within 0.1 s. No implementation but a bit-identical one could
+reproduce such a trajectory, so such a reference is compared by its statistics: when a
+reference is written, a twin run with the plant's initial x perturbed by a relative
+SENSITIVITY_PERTURBATION tells (rounding_sensitivity); if the twin leaves the pointwise
+tolerances, the reference records comparison mode "statistical" with the reason, and is
+checked on STATISTICAL_METRICS within STATISTICAL_TOLERANCE (twin runs of the nominal SMC
+differ by up to 7 % in these).
 """
 from __future__ import annotations
 
@@ -37,6 +47,10 @@ REFERENCE_COLUMNS = (
     "controller.ee_x_m", "controller.ee_y_m", "controller.fx_task", "controller.fy_task",
 )
 FORMAT_VERSION = 1
+POINTWISE, STATISTICAL = "pointwise", "statistical"
+SENSITIVITY_PERTURBATION = 1e-12
+STATISTICAL_METRICS = ("metrics.every_step.true.norm.rms", "metrics.every_step.measured.norm.rms",
+                       "metrics.control_input_norm.rms")
 TIME_MATCH_TOLERANCE = 1e-6
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
@@ -53,6 +67,7 @@ class Tolerance:
 POSITION_TOLERANCE = Tolerance(rtol=1e-6, atol=1e-8)
 FORCE_TOLERANCE = Tolerance(rtol=1e-6, atol=1e-6)
 EXACT = Tolerance(rtol=0.0, atol=0.0)
+STATISTICAL_TOLERANCE = Tolerance(rtol=0.25, atol=0.0)
 FORCE_COLUMNS = frozenset({"controller.fx_task", "controller.fy_task"})
 
 
@@ -114,10 +129,35 @@ def downsample(results: Results, period: float = REFERENCE_PERIOD,
     return {c: np.asarray(results[c], dtype=float)[rows] for c in ("time", *columns)}
 
 
+def rounding_sensitivity(results: Results, twin: Results) -> str | None:
+    """Why `results` cannot be reproduced pointwise, or None: `twin` is the same run with the
+    plant's initial x perturbed by the relative SENSITIVITY_PERTURBATION; if it leaves the
+    pointwise tolerances anywhere, rounding alone would do the same."""
+    expected, perturbed = downsample(results), downsample(twin)
+    worst = None
+    for column in REFERENCE_COLUMNS:
+        tol = default_tolerance(column)
+        excess = np.abs(perturbed[column] - expected[column]) - tol.atol \
+            - tol.rtol * np.abs(expected[column])
+        i = int(np.argmax(excess))
+        if excess[i] > 0 and (worst is None or excess[i] > worst[0]):
+            worst = (excess[i], column, float(expected["time"][i]),
+                     abs(float(perturbed[column][i] - expected[column][i])))
+    if worst is None:
+        return None
+    _, column, t, change = worst
+    return (f"a relative perturbation of {SENSITIVITY_PERTURBATION:g} of the plant's initial x "
+            f"changed {column} by {change:.3g} at t = {t:g} s: the closed loop amplifies "
+            f"rounding, so only its statistics are reproducible")
+
+
 def write_reference(results: Results, scenario: str, controller: str, folder: Path,
                     period: float = REFERENCE_PERIOD,
-                    columns: Sequence[str] = REFERENCE_COLUMNS) -> tuple[Path, Path]:
-    """Store `results` as the reference of (scenario, controller); returns (json, csv)."""
+                    columns: Sequence[str] = REFERENCE_COLUMNS,
+                    sensitivity: str | None = None) -> tuple[Path, Path]:
+    """Store `results` as the reference of (scenario, controller); returns (json, csv).
+    sensitivity: the reason from rounding_sensitivity() if the run is not reproducible
+    pointwise (the reference is then compared statistically)."""
     json_path, csv_path = reference_paths(scenario, controller, folder)
     table = downsample(results, period, columns)
     stream = io.StringIO()
@@ -126,7 +166,9 @@ def write_reference(results: Results, scenario: str, controller: str, folder: Pa
     writer.writerows(zip(*([repr(float(v)) for v in values] for values in table.values())))
     document = {"format": FORMAT_VERSION, "scenario": scenario, "controller": controller,
                 "sample_period": period, "columns": list(table),
-                "metrics": controller_metrics(results)}
+                "metrics": controller_metrics(results),
+                "comparison": ({"mode": POINTWISE} if sensitivity is None
+                               else {"mode": STATISTICAL, "reason": sensitivity})}
     write_text_atomic(csv_path, stream.getvalue())
     write_text_atomic(json_path, json.dumps(document, indent=2, allow_nan=False) + "\n")
     return json_path, csv_path
@@ -183,7 +225,8 @@ def compare_to_reference(results: Results, scenario: str, controller: str, folde
                          ) -> list[Difference]:
     """Every value of `results` (at the reference's times) and of its metrics beyond
     tolerance of the stored reference; empty when the run reproduces it. rtol/atol, when
-    given, replace the default tolerances of every variable (default_tolerance)."""
+    given, replace the default tolerances of every variable (default_tolerance). A reference
+    in comparison mode "statistical" is compared on STATISTICAL_METRICS only (module doc)."""
     document, reference = load_reference(scenario, controller, folder)
     results = as_columns(results)
 
@@ -210,6 +253,16 @@ def compare_to_reference(results: Results, scenario: str, controller: str, folde
         raise KeyError(f"the run has no columns {missing}, which the reference "
                        f"'{scenario}/{controller}' holds")
 
+    expected_metrics = _comparable_metrics(document["metrics"])
+    actual_metrics = _comparable_metrics(controller_metrics(results,
+                                                            _samplings(document["metrics"])))
+    if document.get("comparison", {}).get("mode", POINTWISE) == STATISTICAL:
+        return [Difference(name, None, expected_metrics[name], actual_metrics[name],
+                           STATISTICAL_TOLERANCE.bound(expected_metrics[name]))
+                for name in STATISTICAL_METRICS
+                if not abs(actual_metrics[name] - expected_metrics[name])
+                <= STATISTICAL_TOLERANCE.bound(expected_metrics[name])]
+
     differences = []
     for column, expected in reference.items():
         if column == "time":
@@ -222,9 +275,6 @@ def compare_to_reference(results: Results, scenario: str, controller: str, folde
                                    float(actual[i]), float(bound[i]))
                         for i in np.flatnonzero(beyond)]
 
-    expected_metrics = _comparable_metrics(document["metrics"])
-    actual_metrics = _comparable_metrics(controller_metrics(results,
-                                                            _samplings(document["metrics"])))
     for variable, expected in expected_metrics.items():
         actual = actual_metrics[variable]
         bound = tolerance(variable).bound(expected)

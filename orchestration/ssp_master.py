@@ -51,7 +51,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
                        fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2True,
+                       fmi2CallbackLoggerTYPE, fmi2Integer, fmi2Real, fmi2True, fmi2Warning,
                        fmi2ValueReference)
 from fmpy.fmi2 import calloc, free
 from lxml import etree
@@ -705,23 +705,25 @@ class _Run:
             for component in self.components:
                 self._call(component, "entering initialization mode",
                            self.fmus[component.name].enterInitializationMode)
+            self._bind_calls()
             for _ in self.components:
                 self._exchange("during initialization")
             for component in self.components:
                 self._call(component, "exiting initialization mode",
                            self.fmus[component.name].exitInitializationMode)
                 initialized.append(component)
-            self._exchange(f"at t = {self.start!r} s")
+            self._exchange(self.start)
             self._record(table, 0, self.start)
             row, started, shown = 1, time.monotonic(), time.monotonic()
             for k in range(self.n_steps):
                 t = self.start + k * self.step
-                for component in self.components:
-                    fmu = self.fmus[component.name]
-                    self._call(component, f"in the step from t = {t!r} s",
-                               fmu.fmi2DoStep, fmu.component, t, self.step, fmi2True)
+                for component, do_step, handle in self.step_calls:
+                    status = do_step(handle, t, self.step, fmi2True)
+                    if status > fmi2Warning:
+                        raise self._failure(component, f"in the step from t = {t!r} s",
+                                            FMICallException("fmi2DoStep", status))
                 t_next = self.start + (k + 1) * self.step
-                self._exchange(f"at t = {t_next!r} s")
+                self._exchange(t_next)
                 if (k + 1) % self.output_interval == 0 or k + 1 == self.n_steps:
                     self._record(table, row, t_next)
                     row += 1
@@ -773,21 +775,38 @@ class _Run:
             self._call(self.system.components[name], "while setting parameters",
                        getattr(self.fmus[name], setter), [r for r, _ in items], converted)
 
-    def _exchange(self, when: str) -> None:
-        for component, kind, references, count, window in self.out_calls:
-            fmu = self.fmus[component.name]
-            self._call(component, f"reading outputs {when}",
-                       getattr(fmu, f"fmi2Get{kind}"), fmu.component, references, count, window)
+    def _bind_calls(self) -> None:
+        """The FMI functions of the stepping loop, bound once: FMPy's ctypes functions (its
+        Python wrappers cost a microsecond per call) with their instance and buffers."""
+        def bound(name, fmu):
+            return getattr(fmu.dll, name)  # the ctypes function FMPy typed
+        self.step_calls = [(c, bound("fmi2DoStep", self.fmus[c.name]),
+                            self.fmus[c.name].component) for c in self.components]
+        self.get_calls, self.set_calls = (
+            [(c, f"fmi2{verb}{kind}", bound(f"fmi2{verb}{kind}", self.fmus[c.name]),
+              self.fmus[c.name].component, references, count, window)
+             for c, kind, references, count, window in calls]
+            for verb, calls in (("Get", self.out_calls), ("Set", self.in_calls)))
+
+    def _exchange(self, when: str | float) -> None:
+        """Read every output, route it, set every connected input; `when` (a time or a
+        phrase) only names the moment in an error message."""
+        for component, name, function, handle, references, count, window in self.get_calls:
+            status = function(handle, references, count, window)
+            if status > fmi2Warning:
+                raise self._failure(component, f"reading outputs {_moment(when)}",
+                                    FMICallException(name, status))
         for kind, route in self.routes.items():
             if len(route):
                 self.in_views[kind][:] = self.out_views[kind][route]
         real_in, real_out = self.in_views["Real"], self.out_views["Real"]
         for index, factor, offset in self.transformed:
             real_in[index] = factor * real_out[self.routes["Real"][index]] + offset
-        for component, kind, references, count, window in self.in_calls:
-            fmu = self.fmus[component.name]
-            self._call(component, f"setting inputs {when}",
-                       getattr(fmu, f"fmi2Set{kind}"), fmu.component, references, count, window)
+        for component, name, function, handle, references, count, window in self.set_calls:
+            status = function(handle, references, count, window)
+            if status > fmi2Warning:
+                raise self._failure(component, f"setting inputs {_moment(when)}",
+                                    FMICallException(name, status))
 
     def _record(self, table: np.ndarray, row: int, t: float) -> None:
         table[row, 0] = t
@@ -815,6 +834,10 @@ class _Run:
         for index, (name, dtype, _) in enumerate(self.columns):
             result[name] = table[:, index].astype(dtype)
         return result
+
+
+def _moment(when: str | float) -> str:
+    return when if isinstance(when, str) else f"at t = {when!r} s"
 
 
 def simulate_ssp(path: str | Path, ssd_name: str = DEFAULT_SSD, **options) -> np.ndarray:

@@ -54,9 +54,9 @@ def test_regression_check_passes_on_the_stored_references():
 
 
 def test_regression_check_fails_naming_the_variable_when_a_parameter_changes():
-    result = run_cli("regress", "-c", "smc", "-s", "nominal", "--set", "plant.m_v=170", "-q")
+    result = run_cli("regress", "-c", "smc", "-s", "paper", "--set", "plant.m_v=170", "-q")
     assert result.returncode == 1
-    assert "nominal/smc:" in result.stdout and "differences" in result.stdout
+    assert "paper/smc:" in result.stdout and "differences" in result.stdout
     assert "plant.ee_x at t=" in result.stdout or "plant.x at t=" in result.stdout
 
 

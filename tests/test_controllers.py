@@ -6,6 +6,7 @@ import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
+from auvmslib import spd5
 from auvmslib.closed_loop import simulate
 from auvmslib.control import TaskControlSettings, TaskSpaceController, TaskState
 from auvmslib.controllers import LAWS, CflcLaw, PidLaw, PidSettings, RsiflcLaw, \
@@ -27,7 +28,7 @@ def point_mass_state(mu, mud, desired, mass=5.0, bias=(0.0, 0.0)):
     mu, mud, desired = np.asarray(mu, float), np.asarray(mud, float), np.asarray(desired, float)
     return TaskState(q=np.zeros(5), qd=np.zeros(5), mu=mu, mud=mud, e=desired[:2] - mu,
                      edot=desired[2:4] - mud, mudd_d=desired[4:6], M_mu=mass * np.eye(2),
-                     H=np.asarray(bias, float))
+                     M_mu_inv=np.eye(2) / mass, H=np.asarray(bias, float))
 
 
 def run_point_mass(law, disturbance, duration, step=0.01, mass=5.0, target=(0.2, -0.1)):
@@ -87,7 +88,7 @@ def test_smc_boundary_layer_removes_chattering():
         desired = np.array([0.05, 0.0, 0, 0, 0, 0])
         signs = []
         for _ in range(1000):
-            force, _ = law.task_force(point_mass_state(mu, mud, desired), 0.01)
+            force = np.array(law.task_force(point_mass_state(mu, mud, desired), 0.01)[0])
             signs.append(np.sign(force[0]))
             mu, mud = mu + 0.01 * mud + 0.5e-4 * force / 5.0, mud + 0.01 * force / 5.0
         return int(np.sum(np.diff(signs[500:]) != 0)), mu
@@ -139,14 +140,16 @@ def test_null_space_force_does_not_move_the_end_effector():
     machinery = TaskSpaceController()
     measured = np.array([1.5, -0.1, 0.2, 0.4, 1.1, 0.1, -0.05, 0.02, 0.1, -0.2])
     desired = np.array([2.6, 0.7, 0.05, 0.02, 0.01, 0.0])
-    state, (mass, bias, jac, jac_bar) = machinery.task_state(desired, measured)
-    tau_0 = machinery.posture_force(desired, state, mass, bias)
+    state, terms = machinery.task_state(desired, measured)
+    mass, jac, jac_bar = spd5.unpacked(terms.mass), np.array(terms.jac), np.array(terms.jac_bar).T
+    tau_0 = np.array(machinery.posture_force(desired, state, terms))
     null_tau = tau_0 - jac.T @ (jac_bar.T @ tau_0)
     np.testing.assert_allclose(jac @ np.linalg.solve(mass, null_tau), 0.0, atol=1e-12)
     # and the task force acts with the task inertia: J M^-1 J^T F = M_mu^-1 F
     force = np.array([1.0, -2.0])
     np.testing.assert_allclose(jac @ np.linalg.solve(mass, jac.T @ force),
                                np.linalg.solve(state.M_mu, force), rtol=1e-10)
+    np.testing.assert_allclose(np.array(state.M_mu) @ state.M_mu_inv, np.eye(2), atol=1e-12)
 
 
 def test_controller_state_save_and_restore_repeats_a_step_exactly():

@@ -75,19 +75,42 @@ def test_mdot_minus_two_c_is_skew_symmetric(dynamics):
         np.testing.assert_allclose(n + n.T, 0, atol=1e-10 * scale)
 
 
-def test_fast_path_equals_generic_body_jacobians(dynamics):
-    """body_terms / mass_matrix / bias_vector (closed forms) against body_jacobians and
-    coriolis_matrix (matrix products)."""
+def generic_damping(dyn: AuvmsDynamics, jac: np.ndarray, qd_r: np.ndarray) -> np.ndarray:
+    """D qd_r = sum_b J_b^T d_b from the matrix-form Jacobians: Fossen's vehicle damping and
+    each link's cross-flow drag at its centre."""
+    if not dyn.hydrodynamics:
+        return np.zeros(5)
+    p = dyn.params
+    nu = [jac[b] @ qd_r for b in range(3)]
+    vehicle = -np.array([(p.X_u + p.X_uu * abs(nu[0][0])) * nu[0][0],
+                         (p.Y_v + p.Y_vv * abs(nu[0][1])) * nu[0][1],
+                         (p.N_r + p.N_rr * abs(nu[0][2])) * nu[0][2]])
+    total = jac[0].T @ vehicle
+    for b, (length, cd, radius) in ((1, (p.l1, p.Cd1, p.r1)), (2, (p.l2, p.Cd2, p.r2))):
+        force, moment = cross_flow_drag(nu[b][1], nu[b][2], length / 2, p.rho * cd * radius)
+        total += jac[b].T @ np.array([0.0, force, moment])
+    return total
+
+
+def test_closed_forms_equal_generic_body_jacobians(dynamics):
+    """mass_matrix, bias_vector, damping_vector and kinetic_energy (scalar closed forms, what
+    the simulation uses) against body_jacobians and coriolis_matrix (matrix products)."""
+    current = np.array([0.2, -0.1])
     for q, qd in random_states(3):
         jac, _ = dynamics.body_jacobians(q, qd)
-        fast_jac, nu, _ = dynamics.body_terms(q, qd)
-        np.testing.assert_allclose(fast_jac, jac.reshape(9, 5), rtol=0, atol=1e-14)
-        np.testing.assert_allclose(nu, jac.reshape(9, 5) @ qd, rtol=0, atol=1e-14)
         generic_mass = sum(jac[b].T @ np.diag(dynamics.m_total[b]) @ jac[b] for b in range(3))
         np.testing.assert_allclose(dynamics.mass_matrix(q), generic_mass, rtol=1e-13, atol=1e-12)
         c_qd = dynamics.coriolis_matrix(q, qd) @ qd
         np.testing.assert_allclose(coriolis_vector(dynamics, q, qd), c_qd, rtol=1e-12,
                                    atol=1e-12 * np.abs(c_qd).max())
+        damping = generic_damping(dynamics, jac, qd)
+        np.testing.assert_allclose(dynamics.damping_vector(q, qd), damping, rtol=1e-12,
+                                   atol=1e-12 * max(1.0, np.abs(damping).max()))
+        qd_r = qd - np.array([*current, 0, 0, 0]) if dynamics.hydrodynamics else qd
+        energy = 0.5 * sum(jac[b] @ qd @ np.diag(dynamics.m_rb[b]) @ jac[b] @ qd
+                           + jac[b] @ qd_r @ np.diag(dynamics.m_a[b]) @ jac[b] @ qd_r
+                           for b in range(3))
+        assert dynamics.kinetic_energy(q, qd, current) == pytest.approx(energy, rel=1e-13)
 
 
 def test_body_jacobian_derivative_equals_finite_differences(dynamics):
@@ -402,3 +425,30 @@ def test_end_effector_path_converges_in_substep_length(duration):
     fine = end_effector_path(PARAMS.h_max / 2, duration)
     assert np.ptp(coarse, axis=0).min() > 1.0  # the path goes somewhere
     assert np.linalg.norm(coarse - fine, axis=1).max() < 1e-6
+
+
+def plain_rk4_step(model: AuvmsPlantModel, h: float) -> np.ndarray:
+    """Textbook RK4 of derivatives() over one sub-step: what step() must compute."""
+    x, f = model.state, model.derivatives
+    k1 = f(x)
+    k2 = f(x + 0.5 * h * k1)
+    k3 = f(x + 0.5 * h * k2)
+    k4 = f(x + h * k3)
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@pytest.mark.parametrize("lags", [dict(), dict(T_thruster=0.0, T_motor=0.0, T_sensor=0.0)],
+                         ids=["with lags", "without lags"])
+def test_step_is_textbook_rk4_of_the_derivatives(lags):
+    """step() arranges RK4 for speed (closed-form lag stages); it must equal RK4 on
+    derivatives() to rounding, lags and sensors included, from states off equilibrium."""
+    params = replace(PARAMS, **lags)
+    model = AuvmsPlantModel(params, PlantSettings(current_x=0.2, current_y=0.1, u0=0.3,
+                                                  r0=0.2, dq1_0=0.5, dist_X=3.0, dist_tau1=0.1))
+    model.set_commands([20.0, -5.0, 8.0, 3.0], [2.0, -1.0])
+    for _ in range(20):
+        expected = plain_rk4_step(model, params.h_max)
+        model.step(params.h_max)
+        np.testing.assert_allclose(model.state, expected, rtol=1e-13, atol=1e-14)
+    if not lags:
+        assert np.abs(model.state[10:16]).min() > 0.1  # the actuator lags really moved

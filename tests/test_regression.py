@@ -3,9 +3,10 @@ import numpy as np
 import pytest
 
 from closed_loop_results import as_structured_array, closed_loop_results
-from orchestration.regression import (REFERENCE_COLUMNS, Difference, compare_to_reference,
-                                      default_tolerance, downsample, format_differences,
-                                      load_reference, write_reference)
+from orchestration.regression import (REFERENCE_COLUMNS, STATISTICAL_METRICS, Difference,
+                                      compare_to_reference, default_tolerance, downsample,
+                                      format_differences, load_reference,
+                                      rounding_sensitivity, write_reference)
 
 
 @pytest.fixture(scope="module")
@@ -72,6 +73,27 @@ def test_changes_within_tolerance_pass_and_tolerances_can_be_overridden(referenc
     assert [d.variable for d in compare_to_reference(big, "short", "rsiflc", reference)
             if d.time is not None] == ["controller.fx_task"]
     assert compare_to_reference(big, "short", "rsiflc", reference, atol=1e-2) == []
+
+
+def test_rounding_sensitivity_names_the_column_a_twin_run_leaves(run):
+    assert rounding_sensitivity(run, perturbed(run, "plant.q2", 2.0, 1e-12)) is None
+    reason = rounding_sensitivity(run, perturbed(run, "plant.q2", 2.0, 1e-4))
+    assert "changed plant.q2 by 0.0001 at t = 2 s" in reason and "statistics" in reason
+
+
+def test_a_statistical_reference_is_compared_on_its_statistics(tmp_path, run):
+    """A rounding-sensitive reference (e.g. the chattering nominal SMC) passes a run whose
+    trajectory differs, as long as the error and control-input RMS stay within 25 %."""
+    write_reference(run, "short", "smc", tmp_path, sensitivity="chatters")
+    document, _ = load_reference("short", "smc", tmp_path)
+    assert document["comparison"] == {"mode": "statistical", "reason": "chatters"}
+    moved = perturbed(run, "plant.ee_x", 2.0, 1e-4)
+    assert compare_to_reference(moved, "short", "smc", tmp_path) == []
+    worse = dict(run)  # twice the x error
+    worse["plant.ee_x"] = run["trajectory.xd"] - 2.0 * (run["trajectory.xd"] - run["plant.ee_x"])
+    differences = compare_to_reference(worse, "short", "smc", tmp_path)
+    assert [d.variable for d in differences] == [STATISTICAL_METRICS[0]]
+    assert differences[0].tolerance == pytest.approx(0.25 * differences[0].reference)
 
 
 def test_stated_default_tolerances():

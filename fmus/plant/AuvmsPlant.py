@@ -69,13 +69,13 @@ class AuvmsPlant(AuvmsSlave):
 
     def _publish(self):
         model, v = self.model, self.values
-        for name, measured, true in zip(MEASURED, model.measured(), model.true_measured()):
-            v[f"{name}_m"] = float(measured)
-            v[name] = float(true)
-        (v["ee_x"], v["ee_y"]), (v["ee_vx"], v["ee_vy"]) = map(
-            lambda a: (float(a[0]), float(a[1])), model.end_effector())
+        for name, measured, true in zip(MEASURED, model.measured().tolist(),
+                                        model.true_measured().tolist()):
+            v[f"{name}_m"] = measured
+            v[name] = true
+        (v["ee_x"], v["ee_y"]), (v["ee_vx"], v["ee_vy"]) = (a.tolist() for a in model.end_effector())
         thrust, torque = model.actuator_outputs()
         for i in range(4):
             v[f"thrust_{i + 1}"] = float(thrust[i])
         v["tau_1"], v["tau_2"] = float(torque[0]), float(torque[1])
-        v["kinetic_energy"] = float(model.kinetic_energy())
+        v["kinetic_energy"] = model.kinetic_energy()

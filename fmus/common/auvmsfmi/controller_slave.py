@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from dataclasses import fields
 
-import numpy as np
 from pythonfmu import Fmi2Causality
 from pythonfmu.default_experiment import DefaultExperiment
 
@@ -39,6 +38,10 @@ OUTPUTS = (tuple((f"thrust_cmd_{i}", "N", f"commanded force of thruster T{i}") f
               ("ee_y_m", "m", "end-effector y computed from the measured state"),
               ("dist_est_x", "N", "estimated lumped disturbance, x (RSIFLC; 0 elsewhere)"),
               ("dist_est_y", "N", "estimated lumped disturbance, y (RSIFLC; 0 elsewhere)")))
+
+DESIRED_NAMES = tuple(name for name, _, _ in DESIRED_INPUTS)
+MEASURED_NAMES = tuple(name for name, _, _ in MEASURED_INPUTS)
+OUTPUT_NAMES = tuple(name for name, _, _ in OUTPUTS)
 
 
 class TaskControllerSlave(AuvmsSlave):
@@ -76,9 +79,8 @@ class TaskControllerSlave(AuvmsSlave):
 
     def step(self, current_time, step_size):
         v = self.values
-        desired = np.array([v[name] for name, _, _ in DESIRED_INPUTS])
-        measured = np.array([v[name] for name, _, _ in MEASURED_INPUTS])
-        out = self.controller.step(desired, measured, step_size)
-        values = (*out.thrust, *out.torque, *out.task_force, *out.ee_measured, *out.dist_est)
-        for (name, _, _), value in zip(OUTPUTS, values):
-            v[name] = float(value)
+        out = self.controller.step([v[name] for name in DESIRED_NAMES],
+                                   [v[name] for name in MEASURED_NAMES], step_size)
+        for name, value in zip(OUTPUT_NAMES, (*out.thrust, *out.torque, *out.task_force,
+                                              *out.ee_measured, *out.dist_est)):
+            v[name] = value

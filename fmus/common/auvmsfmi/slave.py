@@ -106,6 +106,9 @@ class AuvmsSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.values: dict[str, float | int | bool] = {}
         self.units: dict[str, str] = {}
+        # Real variables by value reference, for get_real and set_real (called every step).
+        self._real_names: dict[int, str] = {}
+        self._real_setters: dict[int, object] = {}
 
     # -- declaring variables ---------------------------------------------------------------
     def declare(self, name: str, causality: Fmi2Causality, start, unit: str = "",
@@ -127,9 +130,14 @@ class AuvmsSlave(Fmi2Slave):
             def setter(value, name=name, kind=kind):
                 self.values[name] = self._checked(name, value, kind, requirement)
         declared_start = None if causality == Fmi2Causality.output else start
-        self.register_variable(kind(name, causality=causality, variability=variability,
-                                    description=description or None, start=declared_start,
-                                    getter=lambda name=name: self.values[name], setter=setter))
+        variable = kind(name, causality=causality, variability=variability,
+                        description=description or None, start=declared_start,
+                        getter=lambda name=name: self.values[name], setter=setter)
+        self.register_variable(variable)
+        if kind is Real:
+            self._real_names[variable.value_reference] = name
+            if setter is not None:
+                self._real_setters[variable.value_reference] = setter
 
     def _checked(self, name: str, value, kind, requirement: str):
         if kind is Boolean:
@@ -143,6 +151,23 @@ class AuvmsSlave(Fmi2Slave):
         if not ok:
             self.fail(f"{name} = {value!r} refused: it must be {REQUIREMENT_TEXT[requirement]}")
         return value
+
+    # -- exchanging values: pythonfmu's get_real / set_real without the per-variable
+    # getter indirection (the same checks and errors) --------------------------------------
+    def get_real(self, vrs) -> list[float]:
+        values, names = self.values, self._real_names
+        try:
+            return [values[names[vr]] for vr in vrs]
+        except KeyError as error:
+            raise TypeError(f"Variable with valueReference={error.args[0]} is not of type "
+                            "Real!") from None
+
+    def set_real(self, vrs, values) -> None:
+        setters = self._real_setters
+        for vr, value in zip(vrs, values):
+            if vr not in setters:
+                self.fail(f"value reference {vr} refused: it is not a Real input or parameter")
+            setters[vr](value)
 
     def fail(self, message: str):
         """Refuse the current FMI call: raise InvalidValue, which the FMU reports as

@@ -35,7 +35,8 @@ def simulate(plant: AuvmsPlantModel, trajectory: Trajectory, controller: TaskCon
     thrust_cmd, torque_cmd = np.zeros(4), np.zeros(2)
     output = None
     for k in range(n_steps + 1):
-        t = k * step
+        # The time as a trajectory FMU computes it: the last communication point plus the step.
+        t = 0.0 if k == 0 else (k - 1) * step + step
         desired, measured = desired_vector(trajectory, t), plant.measured()
         rows["desired"][k], rows["measured"][k] = desired, measured
         rows["true"][k] = plant.true_measured()

@@ -16,6 +16,9 @@ where the null-space reference is consistent with the task: the arm in its rest 
 psi_rest, and the vehicle where that pose puts the end effector on the desired point, moving
 with the desired velocity. The vehicle's share goes to the thrusters through the body frame
 and the pseudo-inverse of B, then each thruster and joint command is saturated.
+
+Everything runs once per communication step on 2- and 5-vectors, so it is written in scalar
+arithmetic on tuples of floats (numpy's per-call cost would dominate).
 """
 from __future__ import annotations
 
@@ -24,8 +27,8 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from .dynamics import AuvmsDynamics, end_effector, end_effector_jacobian, \
-    end_effector_jdot_qd, thruster_matrix
+from . import spd5
+from .dynamics import AuvmsDynamics, end_effector_kinematics, thruster_matrix
 from .parameters import NONNEGATIVE, POSITIVE, PlantParameters, param_field, validate_fields, \
     validate_parameters
 
@@ -56,33 +59,57 @@ class TaskControlSettings:
         return validate_fields(self)
 
 
-@dataclass
+@dataclass(slots=True)
 class TaskState:
-    """What a control law needs at one instant (all from the measured state)."""
+    """What a control law needs at one instant (all from the measured state). Vectors are
+    pairs (x, y) of floats, matrices pairs of rows."""
 
-    q: np.ndarray          # generalized coordinates (x, y, psi, q1, q2)
-    qd: np.ndarray         # generalized velocities (inertial xdot, ydot, r, dq1, dq2)
-    mu: np.ndarray         # end-effector position
-    mud: np.ndarray        # end-effector velocity J qd
-    e: np.ndarray          # mu_d - mu
-    edot: np.ndarray       # mud_d - mud
-    mudd_d: np.ndarray     # desired end-effector acceleration
-    M_mu: np.ndarray       # task inertia (nominal model)
-    H: np.ndarray          # task bias (nominal model)
+    q: tuple               # generalized coordinates (x, y, psi, q1, q2)
+    qd: tuple              # generalized velocities (inertial xdot, ydot, r, dq1, dq2)
+    mu: tuple              # end-effector position
+    mud: tuple             # end-effector velocity J qd
+    e: tuple               # mu_d - mu
+    edot: tuple            # mud_d - mud
+    mudd_d: tuple          # desired end-effector acceleration
+    M_mu: tuple            # task inertia (nominal model)
+    M_mu_inv: tuple        # its inverse, J M^-1 J^T
+    H: tuple               # task bias (nominal model)
+
+
+@dataclass(slots=True)
+class TaskTerms:
+    """The nominal model's terms at that instant that the force mapping needs."""
+
+    mass: tuple            # M(q), packed (auvmslib.spd5)
+    bias: tuple            # n(q, qd)
+    jac: tuple             # rows x and y of the end-effector Jacobian J
+    jac_bar: tuple         # columns x and y of Jbar = M^-1 J^T M_mu
 
 
 @dataclass
 class Command:
-    thrust: np.ndarray     # thruster commands T1..T4 [N]
-    torque: np.ndarray     # joint torque commands [N m]
+    thrust: tuple          # thruster commands T1..T4 [N]
+    torque: tuple          # joint torque commands [N m]
 
 
-def generalized_state(measured: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def generalized_state(measured) -> tuple[tuple, tuple]:
     """(q, qd) from the measured (x, y, psi, u, v, r, q1, q2, dq1, dq2)."""
     x, y, psi, u, v, r, q1, q2, dq1, dq2 = measured
     c, s = math.cos(psi), math.sin(psi)
-    return (np.array([x, y, psi, q1, q2]),
-            np.array([c * u - s * v, s * u + c * v, r, dq1, dq2]))
+    return (x, y, psi, q1, q2), (c * u - s * v, s * u + c * v, r, dq1, dq2)
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4]
+
+
+def mat2_vec(m, v) -> tuple[float, float]:
+    """m v for a 2x2 m given as rows."""
+    return m[0][0] * v[0] + m[0][1] * v[1], m[1][0] * v[0] + m[1][1] * v[1]
+
+
+def _clip(value: float, limit: float) -> float:
+    return -limit if value < -limit else limit if value > limit else value
 
 
 class TaskSpaceController:
@@ -93,55 +120,69 @@ class TaskSpaceController:
         self.params = validate_parameters(params)
         self.settings = settings.validate()
         self.nominal = AuvmsDynamics(params.scaled(settings.model_scale), hydrodynamics=True)
-        self.B_pinv = np.linalg.pinv(thruster_matrix(params))
+        self.B_pinv = tuple(tuple(row) for row in np.linalg.pinv(thruster_matrix(params)).tolist())
         s, p = settings, params
         a1, a12 = s.rest_q1, s.rest_q1 + s.rest_q2
-        # End-effector offset of the rest pose in the body frame.
-        self.rest_offset = np.array([p.base_x + p.l1 * math.cos(a1) + p.l2 * math.cos(a12),
-                                     p.base_y + p.l1 * math.sin(a1) + p.l2 * math.sin(a12)])
+        # End-effector offset of the rest pose in the body frame, then turned by rest_psi.
+        rest_x = p.base_x + p.l1 * math.cos(a1) + p.l2 * math.cos(a12)
+        rest_y = p.base_y + p.l1 * math.sin(a1) + p.l2 * math.sin(a12)
+        c, sn = math.cos(s.rest_psi), math.sin(s.rest_psi)
+        self.rest_offset = (c * rest_x - sn * rest_y, sn * rest_x + c * rest_y)
 
-    def task_state(self, desired: np.ndarray, measured: np.ndarray):
-        """TaskState and the operational-space quantities kept for the force mapping."""
-        p = self.params
+    def task_state(self, desired, measured) -> tuple[TaskState, TaskTerms]:
+        """TaskState and the operational-space terms kept for the force mapping; desired and
+        measured are sequences of floats."""
         q, qd = generalized_state(measured)
-        mass, bias = self.nominal.mass_and_bias(q, qd)
-        jac = end_effector_jacobian(p, q)
-        solved = np.linalg.solve(mass, np.column_stack((jac.T, bias)))  # M^-1 [J^T, n]
-        minv_jt, minv_n = solved[:, :2], solved[:, 2]
-        m_mu = np.linalg.inv(jac @ minv_jt)
-        h_mu = m_mu @ (jac @ minv_n - end_effector_jdot_qd(p, q, qd))
-        mu, mud = end_effector(p, q), jac @ qd
-        state = TaskState(q=q, qd=qd, mu=mu, mud=mud, e=desired[0:2] - mu,
-                          edot=desired[2:4] - mud, mudd_d=desired[4:6], M_mu=m_mu, H=h_mu)
-        return state, (mass, bias, jac, minv_jt @ m_mu)
+        mass, bias = self.nominal.terms(q, qd)
+        mu, mud, jac_x, jac_y, jdot_qd = end_effector_kinematics(self.params, q, qd)
+        factors = spd5.factor(mass)
+        minv_jx, minv_jy = spd5.solve(factors, jac_x), spd5.solve(factors, jac_y)
+        minv_n = spd5.solve(factors, bias)
+        # M_mu^-1 = J M^-1 J^T (symmetric), M_mu its 2x2 inverse.
+        a00, a01, a11 = _dot(jac_x, minv_jx), _dot(jac_x, minv_jy), _dot(jac_y, minv_jy)
+        det = a00 * a11 - a01 * a01
+        m00, m01, m11 = a11 / det, -a01 / det, a00 / det
+        m_mu = ((m00, m01), (m01, m11))
+        h_mu = mat2_vec(m_mu, (_dot(jac_x, minv_n) - jdot_qd[0], _dot(jac_y, minv_n) - jdot_qd[1]))
+        jac_bar = (tuple(x * m00 + y * m01 for x, y in zip(minv_jx, minv_jy)),
+                   tuple(x * m01 + y * m11 for x, y in zip(minv_jx, minv_jy)))
+        state = TaskState(q=q, qd=qd, mu=mu, mud=mud,
+                          e=(desired[0] - mu[0], desired[1] - mu[1]),
+                          edot=(desired[2] - mud[0], desired[3] - mud[1]),
+                          mudd_d=(desired[4], desired[5]), M_mu=m_mu,
+                          M_mu_inv=((a00, a01), (a01, a11)), H=h_mu)
+        return state, TaskTerms(mass, bias, (jac_x, jac_y), jac_bar)
 
-    def posture_force(self, desired: np.ndarray, state: TaskState, mass: np.ndarray,
-                      bias: np.ndarray) -> np.ndarray:
+    def posture_force(self, desired, state: TaskState, terms: TaskTerms) -> tuple:
         """tau_0 = M qdd_0 + n towards the task-consistent reference configuration."""
         s = self.settings
-        c, sn = math.cos(s.rest_psi), math.sin(s.rest_psi)
-        offset = np.array([c * self.rest_offset[0] - sn * self.rest_offset[1],
-                           sn * self.rest_offset[0] + c * self.rest_offset[1]])
-        q_ref = np.array([desired[0] - offset[0], desired[1] - offset[1], s.rest_psi,
-                          s.rest_q1, s.rest_q2])
-        qd_ref = np.array([desired[2], desired[3], 0.0, 0.0, 0.0])
-        qdd_ref = np.array([desired[4], desired[5], 0.0, 0.0, 0.0])
-        qdd_0 = qdd_ref + s.posture_kp * (q_ref - state.q) + s.posture_kd * (qd_ref - state.qd)
-        return mass @ qdd_0 + bias
+        q_ref = (desired[0] - self.rest_offset[0], desired[1] - self.rest_offset[1],
+                 s.rest_psi, s.rest_q1, s.rest_q2)
+        qd_ref = (desired[2], desired[3], 0.0, 0.0, 0.0)
+        qdd_ref = (desired[4], desired[5], 0.0, 0.0, 0.0)
+        kp, kd = s.posture_kp, s.posture_kd
+        qdd_0 = [a + kp * (r - x) + kd * (rd - xd) for a, r, x, rd, xd in
+                 zip(qdd_ref, q_ref, state.q, qd_ref, state.qd)]
+        return tuple(m + n for m, n in zip(spd5.multiply(terms.mass, qdd_0), terms.bias))
 
-    def command(self, task_force: np.ndarray, desired: np.ndarray, state: TaskState,
-                terms) -> Command:
-        """Generalized forces for the task force plus the null-space posture, allocated to
-        thrusters (body frame, pseudo-inverse of B) and joints, saturated."""
-        mass, bias, jac, jac_bar = terms
-        tau_0 = self.posture_force(desired, state, mass, bias)
-        tau = jac.T @ task_force + tau_0 - jac.T @ (jac_bar.T @ tau_0)
+    def command(self, task_force, desired, state: TaskState, terms: TaskTerms) -> Command:
+        """Generalized forces for the task force plus the null-space posture,
+        tau = J^T F + (I - J^T Jbar^T) tau_0, allocated to thrusters (body frame,
+        pseudo-inverse of B) and joints, saturated."""
+        tau_0 = self.posture_force(desired, state, terms)
+        jac_x, jac_y = terms.jac
+        # J^T (F - Jbar^T tau_0) + tau_0
+        f_x = task_force[0] - _dot(terms.jac_bar[0], tau_0)
+        f_y = task_force[1] - _dot(terms.jac_bar[1], tau_0)
+        tau = [jx * f_x + jy * f_y + t for jx, jy, t in zip(jac_x, jac_y, tau_0)]
         psi = state.q[2]
         c, s = math.cos(psi), math.sin(psi)
-        wrench_body = np.array([c * tau[0] + s * tau[1], -s * tau[0] + c * tau[1], tau[2]])
+        wrench_body = (c * tau[0] + s * tau[1], -s * tau[0] + c * tau[1], tau[2])
         p = self.params
-        return Command(thrust=np.clip(self.B_pinv @ wrench_body, -p.thrust_max, p.thrust_max),
-                       torque=np.clip(tau[3:5], -p.torque_max, p.torque_max))
+        return Command(thrust=tuple(_clip(row[0] * wrench_body[0] + row[1] * wrench_body[1]
+                                          + row[2] * wrench_body[2], p.thrust_max)
+                                    for row in self.B_pinv),
+                       torque=(_clip(tau[3], p.torque_max), _clip(tau[4], p.torque_max)))
 
 
 def nominal_parameters(values: dict) -> PlantParameters:

@@ -3,7 +3,8 @@
 Each law maps the TaskState of auvmslib.control to the task force tau_ct and keeps its own
 internal states (integrals, disturbance estimator), advanced by one explicit Euler step of the
 communication step after the force is computed: the controllers are discrete-time. Internal
-states are plain arrays in `state` so that a host can save and restore them.
+states are pairs of floats in `state` so that a host can save and restore them. The gains are
+diagonal (K I2), so the laws act per task axis; vectors are pairs (x, y).
 """
 from __future__ import annotations
 
@@ -12,9 +13,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import TaskState
+from .control import TaskState, mat2_vec
 from .fuzzy import cflc_output, siflc_u
 from .parameters import NONNEGATIVE, POSITIVE, param_field, validate_fields
+
+AXES = (0, 1)  # task axes x, y
+
+
+def _sign(value: float) -> float:
+    return 1.0 if value > 0 else -1.0 if value < 0 else 0.0
 
 
 @dataclass(frozen=True)
@@ -38,25 +45,30 @@ class RsiflcLaw:
 
     def __init__(self, settings: RsiflcSettings = RsiflcSettings()):
         self.settings = validate_fields(settings)
-        self.state = {"integral_e": np.zeros(2), "upsilon": np.zeros(2)}
+        self.state = {"integral_e": (0.0, 0.0), "upsilon": (0.0, 0.0)}
 
-    def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
+    def task_force(self, ts: TaskState, step: float) -> tuple[tuple, tuple]:
         """(tau_ct, taudis_hat); then advances the internal states by `step`."""
         k = self.settings
         integral, upsilon = self.state["integral_e"], self.state["upsilon"]
-        lam = k.Lambda
+        lam, gamma = k.Lambda, k.Gamma
+        scale = k.k1 / math.sqrt(1 + k.chi**2)
         # The augmented sliding variable (24) takes the place of edot + chi e in the signed
         # distance (19); normalized by k1, looked up in Table III, scaled back by k2.
-        sliding = ts.edot + 2 * lam * ts.e + lam**2 * integral
-        u_siflc = k.k2 * siflc_u(k.k1 * sliding / math.sqrt(1 + k.chi**2))
-        mudd_r = ts.mudd_d + 2 * lam * ts.edot + lam**2 * ts.e
-        dist_hat = upsilon + k.Gamma * ts.mud
-        force = ts.M_mu @ mudd_r - k.Kc * u_siflc - dist_hat + ts.H
-        minv = np.linalg.inv(ts.M_mu)
-        upsilon_dot = (-k.Gamma * (minv @ (force + upsilon + k.Gamma * ts.mud - ts.H))
-                       + minv @ u_siflc)
-        self.state = {"integral_e": integral + step * ts.e, "upsilon": upsilon + step * upsilon_dot}
-        return force, dist_hat
+        sliding = [ts.edot[i] + 2 * lam * ts.e[i] + lam**2 * integral[i] for i in AXES]
+        u_siflc = [k.k2 * u for u in siflc_u([scale * s for s in sliding]).tolist()]
+        mudd_r = [ts.mudd_d[i] + 2 * lam * ts.edot[i] + lam**2 * ts.e[i] for i in AXES]
+        dist_hat = [upsilon[i] + gamma * ts.mud[i] for i in AXES]
+        inertial = mat2_vec(ts.M_mu, mudd_r)
+        force = tuple(inertial[i] - k.Kc * u_siflc[i] - dist_hat[i] + ts.H[i] for i in AXES)
+        # d(upsilon)/dt = -Gamma M_mu^-1 (tau_ct + upsilon + Gamma mud - H) + M_mu^-1 U
+        estimator = mat2_vec(ts.M_mu_inv, [force[i] + dist_hat[i] - ts.H[i] for i in AXES])
+        correction = mat2_vec(ts.M_mu_inv, u_siflc)
+        self.state = {
+            "integral_e": tuple(integral[i] + step * ts.e[i] for i in AXES),
+            "upsilon": tuple(upsilon[i] + step * (-gamma * estimator[i] + correction[i])
+                             for i in AXES)}
+        return force, tuple(dist_hat)
 
 
 @dataclass(frozen=True)
@@ -77,12 +89,10 @@ class CflcLaw:
         self.settings = validate_fields(settings)
         self.state = {}
 
-    def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
+    def task_force(self, ts: TaskState, step: float) -> tuple[tuple, tuple]:
         k = self.settings
-        e_n = np.clip(ts.e / k.e_scale, -1.0, 1.0)
-        edot_n = np.clip(ts.edot / k.edot_scale, -1.0, 1.0)
-        u = np.array([cflc_output(e_n[i], edot_n[i]) for i in range(2)])
-        return k.Kc * u, np.zeros(2)
+        return (tuple(k.Kc * cflc_output(ts.e[i] / k.e_scale, ts.edot[i] / k.edot_scale)
+                      for i in AXES), (0.0, 0.0))
 
 
 @dataclass(frozen=True)
@@ -104,13 +114,16 @@ class SmcLaw:
         self.settings = validate_fields(settings)
         self.state = {}
 
-    def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
+    def task_force(self, ts: TaskState, step: float) -> tuple[tuple, tuple]:
         k = self.settings
-        sigma = ts.edot + k.sliding_lambda * ts.e
-        switching = (np.sign(sigma) if k.boundary_layer == 0
-                     else np.clip(sigma / k.boundary_layer, -1.0, 1.0))
-        force = ts.M_mu @ (ts.mudd_d + k.Ks1 * sigma + k.Ks2 * switching) + ts.H
-        return force, np.zeros(2)
+        reference = []
+        for i in AXES:
+            sigma = ts.edot[i] + k.sliding_lambda * ts.e[i]
+            switching = (_sign(sigma) if k.boundary_layer == 0
+                         else min(max(sigma / k.boundary_layer, -1.0), 1.0))
+            reference.append(ts.mudd_d[i] + k.Ks1 * sigma + k.Ks2 * switching)
+        inertial = mat2_vec(ts.M_mu, reference)
+        return (inertial[0] + ts.H[0], inertial[1] + ts.H[1]), (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -132,20 +145,23 @@ class PidLaw:
 
     def __init__(self, settings: PidSettings = PidSettings()):
         self.settings = validate_fields(settings)
-        self.state = {"integral_e": np.zeros(2)}
+        self.state = {"integral_e": (0.0, 0.0)}
 
-    def task_force(self, ts: TaskState, step: float) -> tuple[np.ndarray, np.ndarray]:
+    def task_force(self, ts: TaskState, step: float) -> tuple[tuple, tuple]:
         k = self.settings
         integral = self.state["integral_e"]
-        force = k.KP * ts.e + k.KI * integral + k.KD * ts.edot
-        integrate = np.ones(2, bool)
-        if k.force_limit > 0:
-            saturated = np.abs(force) > k.force_limit
-            if k.anti_windup:
-                integrate = ~(saturated & (np.sign(ts.e) == np.sign(force)))
-            force = np.clip(force, -k.force_limit, k.force_limit)
-        self.state = {"integral_e": integral + step * ts.e * integrate}
-        return force, np.zeros(2)
+        force, integrated = [], []
+        for i in AXES:
+            f = k.KP * ts.e[i] + k.KI * integral[i] + k.KD * ts.edot[i]
+            integrate = True
+            if k.force_limit > 0:
+                if k.anti_windup and abs(f) > k.force_limit:
+                    integrate = _sign(ts.e[i]) != _sign(f)
+                f = min(max(f, -k.force_limit), k.force_limit)
+            force.append(f)
+            integrated.append(integral[i] + step * ts.e[i] if integrate else integral[i])
+        self.state = {"integral_e": tuple(integrated)}
+        return tuple(force), (0.0, 0.0)
 
 
 LAWS = {"rsiflc": RsiflcLaw, "cflc": CflcLaw, "smc": SmcLaw, "pid": PidLaw}
@@ -153,11 +169,11 @@ LAWS = {"rsiflc": RsiflcLaw, "cflc": CflcLaw, "smc": SmcLaw, "pid": PidLaw}
 
 @dataclass
 class ControllerOutput:
-    thrust: np.ndarray     # thruster commands T1..T4 [N]
-    torque: np.ndarray     # joint torque commands [N m]
-    task_force: np.ndarray  # tau_ct [N]
-    ee_measured: np.ndarray  # end-effector position from the measured state [m]
-    dist_est: np.ndarray   # estimated lumped disturbance [N] (RSIFLC; zeros elsewhere)
+    thrust: tuple          # thruster commands T1..T4 [N]
+    torque: tuple          # joint torque commands [N m]
+    task_force: tuple      # tau_ct [N]
+    ee_measured: tuple     # end-effector position from the measured state [m]
+    dist_est: tuple        # estimated lumped disturbance [N] (RSIFLC; zeros elsewhere)
 
 
 class TaskController:
@@ -168,17 +184,18 @@ class TaskController:
 
     def get_state(self) -> dict[str, np.ndarray]:
         """The law's internal states (copies), for saving and restoring."""
-        return {name: value.copy() for name, value in self.law.state.items()}
+        return {name: np.array(value, float) for name, value in self.law.state.items()}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         expected = set(self.law.state)
         if set(state) != expected:
             raise ValueError(f"controller state must have exactly the entries {sorted(expected)}, "
                              f"got {sorted(state)}")
-        self.law.state = {name: np.array(value, float) for name, value in state.items()}
+        self.law.state = {name: tuple(float(v) for v in value) for name, value in state.items()}
 
-    def step(self, desired: np.ndarray, measured: np.ndarray, step: float) -> ControllerOutput:
-        """Commands from the inputs at the start of a step; advances the law's states."""
+    def step(self, desired, measured, step: float) -> ControllerOutput:
+        """Commands from the inputs at the start of a step (sequences of floats); advances
+        the law's states."""
         task_state, terms = self.machinery.task_state(desired, measured)
         force, dist_est = self.law.task_force(task_state, step)
         command = self.machinery.command(force, desired, task_state, terms)

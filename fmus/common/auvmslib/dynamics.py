@@ -20,7 +20,7 @@ under a constant velocity offset, the fluid terms depend on the velocity through
 Vehicle damping is Fossen's linear-plus-quadratic D(nu_r); the links' drag is cross-flow
 strip theory (Morison drag with the normal relative velocity, integrated along the link by
 Gauss-Legendre quadrature). Restoring forces vanish in this plane (neutral buoyancy, vertical
-joint axes): g(q) = 0 keeps the slot.
+joint axes): g(q) = 0.
 """
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from . import spd5
 from .parameters import PlantParameters
 
 N_DOF = 5
@@ -40,12 +41,6 @@ def thruster_matrix(params: PlantParameters) -> np.ndarray:
     return np.array([[1.0, 1.0, 0.0, 0.0],
                      [0.0, 0.0, 1.0, 1.0],
                      [-ty, ty, tx, -tx]])
-
-
-def rotation(psi: float) -> np.ndarray:
-    """R(psi): body-fixed to inertial rotation in the plane."""
-    c, s = math.cos(psi), math.sin(psi)
-    return np.array([[c, -s], [s, c]])
 
 
 class ArmGeometry:
@@ -84,26 +79,112 @@ def point_jacobian(offset: np.ndarray, pivots: list[np.ndarray | None]) -> np.nd
     return jac
 
 
-def end_effector(params: PlantParameters, q: np.ndarray) -> np.ndarray:
+def end_effector_kinematics(params: PlantParameters, q, qd) -> tuple:
+    """(p_ee, p_ee', J row x, J row y, Jdot qd) as tuples of floats: the inertial end-effector
+    position and velocity (interfaces.md), the rows of J(q) with p_ee' = J qd, and the
+    end effector's acceleration at qdd = 0 (centripetal terms)."""
+    bx, by, l1, l2 = params.base_x, params.base_y, params.l1, params.l2
+    psi, theta1 = q[2], q[2] + q[3]
+    theta2 = theta1 + q[4]
+    c0, s0 = math.cos(psi), math.sin(psi)
+    base_x, base_y = c0 * bx - s0 * by, s0 * bx + c0 * by
+    link1_x, link1_y = l1 * math.cos(theta1), l1 * math.sin(theta1)
+    link2_x, link2_y = l2 * math.cos(theta2), l2 * math.sin(theta2)
+    tip_x, tip_y = base_x + link1_x + link2_x, base_y + link1_y + link2_y
+    # Column k of a revolute coordinate: S (tip - pivot), S = [[0, -1], [1, 0]].
+    row_x = (1.0, 0.0, -tip_y, -(link1_y + link2_y), -link2_y)
+    row_y = (0.0, 1.0, tip_x, link1_x + link2_x, link2_x)
+    w0 = qd[2]
+    w1 = w0 + qd[3]
+    w2 = w1 + qd[4]
+    velocity = (sum(j * v for j, v in zip(row_x, qd)), sum(j * v for j, v in zip(row_y, qd)))
+    jdot_qd = (-(w0 * w0 * base_x + w1 * w1 * link1_x + w2 * w2 * link2_x),
+               -(w0 * w0 * base_y + w1 * w1 * link1_y + w2 * w2 * link2_y))
+    return (q[0] + tip_x, q[1] + tip_y), velocity, row_x, row_y, jdot_qd
+
+
+def end_effector(params: PlantParameters, q) -> np.ndarray:
     """Inertial end-effector position p_ee(q) (interfaces.md)."""
-    return q[:2] + ArmGeometry(params, q).tip
+    return np.array(end_effector_kinematics(params, q, (0.0,) * N_DOF)[0])
 
 
-def end_effector_jacobian(params: PlantParameters, q: np.ndarray) -> np.ndarray:
+def end_effector_jacobian(params: PlantParameters, q) -> np.ndarray:
     """J(q), 2x5, with p_ee' = J qd."""
-    g = ArmGeometry(params, q)
-    return point_jacobian(g.tip, [np.zeros(2), g.base, g.elbow])
+    return np.array(end_effector_kinematics(params, q, (0.0,) * N_DOF)[2:4])
 
 
-def end_effector_jdot_qd(params: PlantParameters, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+def end_effector_jdot_qd(params: PlantParameters, q, qd) -> np.ndarray:
     """Jdot qd: the end effector's acceleration at zero qdd (centripetal terms)."""
-    g = ArmGeometry(params, q)
-    w0, w1, w2 = qd[2], qd[2] + qd[3], qd[2] + qd[3] + qd[4]
-    return -(w0**2 * g.base + w1**2 * params.l1 * g.e1 + w2**2 * params.l2 * g.e2)
+    return np.array(end_effector_kinematics(params, q, qd)[4])
+
+
+def arm_rows(params_geometry: tuple, psi: float, q1: float, q2: float) -> tuple:
+    """The entries of J = d nu / d qd (nine rows: u, v, w of vehicle, link 1, link 2) and the
+    lever terms of the centripetal accelerations, at the angles psi, q1, q2.
+
+    Rows (u, v) of body b: the x, y columns are R(theta_b)^T; a revolute column with lever d
+    (from its pivot to the body's centre) is (d x e_b, d . e_b); rows w are (0, 0, 1, [1, [1]]):
+        u0 = ( c0,  s0,  0,  0,  0)     u1 = ( c1,  s1, A1,  0,  0)     u2 = ( c2,  s2, A2, a2,  0)
+        v0 = (-s0,  c0,  0,  0,  0)     v1 = (-s1,  c1, B1, h1,  0)     v2 = (-s2,  c2, B2, b2, h2)
+    Returns (c0, s0, c1, s1, c2, s2, A1, B1, A2, a2, B2, b2, bd1, bc1, bd2, bc2, l1c2, l1s2):
+    bd, bc = the base offset's dot and cross products with each link's axis, l1c2, l1s2 =
+    l1 cos q2, l1 sin q2."""
+    bx, by, h1, h2, l1 = params_geometry
+    c0, s0 = math.cos(psi), math.sin(psi)
+    c1, s1 = math.cos(psi + q1), math.sin(psi + q1)
+    c2, s2 = math.cos(psi + q1 + q2), math.sin(psi + q1 + q2)
+    cq1, sq1 = math.cos(q1), math.sin(q1)
+    cq12, sq12 = math.cos(q1 + q2), math.sin(q1 + q2)
+    l1c2, l1s2 = l1 * math.cos(q2), l1 * math.sin(q2)
+    # Base offset projected on the links' axes: R_b^T R(psi) (bx, by) = (dot, -cross).
+    bd1, bc1 = bx * cq1 + by * sq1, bx * sq1 - by * cq1
+    bd2, bc2 = bx * cq12 + by * sq12, bx * sq12 - by * cq12
+    return (c0, s0, c1, s1, c2, s2, bc1, bd1 + h1, bc2 + l1s2, l1s2, bd2 + l1c2 + h2, l1c2 + h2,
+            bd1, bc1, bd2, bc2, l1c2, l1s2)
+
+
+def packed_mass(rows: tuple, h1: float, h2: float, masses: tuple) -> tuple:
+    """sum over the nine rows of m_row J_row^T J_row, packed as in auvmslib.spd5, for the
+    rows of arm_rows() and the row masses (m11, m22, m33 of vehicle, link 1, link 2)."""
+    c0, s0, c1, s1, c2, s2, a_1, b_1, a_2, a2, b_2, b2 = rows[:12]
+    mu0, mv0, mw0, mu1, mv1, mw1, mu2, mv2, mw2 = masses
+    return (mu0 * c0 * c0 + mv0 * s0 * s0 + mu1 * c1 * c1 + mv1 * s1 * s1
+            + mu2 * c2 * c2 + mv2 * s2 * s2,
+            (mu0 - mv0) * c0 * s0 + (mu1 - mv1) * c1 * s1 + (mu2 - mv2) * c2 * s2,
+            mu1 * c1 * a_1 - mv1 * s1 * b_1 + mu2 * c2 * a_2 - mv2 * s2 * b_2,
+            -mv1 * s1 * h1 + mu2 * c2 * a2 - mv2 * s2 * b2,
+            -mv2 * s2 * h2,
+            mu0 * s0 * s0 + mv0 * c0 * c0 + mu1 * s1 * s1 + mv1 * c1 * c1
+            + mu2 * s2 * s2 + mv2 * c2 * c2,
+            mu1 * s1 * a_1 + mv1 * c1 * b_1 + mu2 * s2 * a_2 + mv2 * c2 * b_2,
+            mv1 * c1 * h1 + mu2 * s2 * a2 + mv2 * c2 * b2,
+            mv2 * c2 * h2,
+            mw0 + mu1 * a_1 * a_1 + mv1 * b_1 * b_1 + mw1 + mu2 * a_2 * a_2
+            + mv2 * b_2 * b_2 + mw2,
+            mv1 * b_1 * h1 + mw1 + mu2 * a_2 * a2 + mv2 * b_2 * b2 + mw2,
+            mv2 * b_2 * h2 + mw2,
+            mv1 * h1 * h1 + mw1 + mu2 * a2 * a2 + mv2 * b2 * b2 + mw2,
+            mv2 * b2 * h2 + mw2,
+            mv2 * h2 * h2 + mw2)
+
+
+def quadratic_form(packed: tuple, x) -> float:
+    """x^T A x for a packed symmetric 5x5 A."""
+    a00, a01, a02, a03, a04, a11, a12, a13, a14, a22, a23, a24, a33, a34, a44 = packed
+    x0, x1, x2, x3, x4 = x
+    return (a00 * x0 * x0 + a11 * x1 * x1 + a22 * x2 * x2 + a33 * x3 * x3 + a44 * x4 * x4
+            + 2.0 * (x0 * (a01 * x1 + a02 * x2 + a03 * x3 + a04 * x4)
+                     + x1 * (a12 * x2 + a13 * x3 + a14 * x4) + x2 * (a23 * x3 + a24 * x4)
+                     + a34 * x3 * x4))
 
 
 class AuvmsDynamics:
-    """M, C, D, g and the actuator maps of the AUVMS for one parameter set."""
+    """M, C, D, g and the actuator maps of the AUVMS for one parameter set.
+
+    terms() evaluates M(q) and n(q, qd_r) in scalar closed form, M = sum over the nine rows of
+    m_row J_row^T J_row and n = J^T (h + d); the simulation calls it four times per RK4
+    sub-step, so it avoids numpy's per-call cost on tiny arrays. The matrix forms
+    (body_jacobians, coriolis_matrix) are the reference the closed forms are tested against."""
 
     def __init__(self, params: PlantParameters, hydrodynamics: bool = True):
         self.params = params
@@ -121,10 +202,16 @@ class AuvmsDynamics:
             self.m_a = np.zeros((3, 3))
         self.m_total = self.m_rb + self.m_a
         self.B = thruster_matrix(p)
-        # Per link: half length and drag coefficient 0.5 rho Cd (2 r) per unit length.
-        self._links = ((0.5 * p.l1, p.rho * p.Cd1 * p.r1), (0.5 * p.l2, p.rho * p.Cd2 * p.r2))
+        # Scalars of the closed forms: geometry, row masses, damping coefficients; per link
+        # half length and drag coefficient 0.5 rho Cd (2 r) per unit length.
+        self.geometry = (p.base_x, p.base_y, 0.5 * p.l1, 0.5 * p.l2, p.l1)
+        self._masses = tuple(self.m_total.ravel().tolist())
+        self._rigid_masses, self._added_masses = (tuple(self.m_rb.ravel().tolist()),
+                                                  tuple(self.m_a.ravel().tolist()))
+        self._damping = (p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.N_r, p.N_rr,
+                         0.5 * p.l1, p.rho * p.Cd1 * p.r1, 0.5 * p.l2, p.rho * p.Cd2 * p.r2)
 
-    # -- kinematics of the three bodies ----------------------------------------------------
+    # -- kinematics of the three bodies: the matrix form -----------------------------------
     def body_jacobians(self, q: np.ndarray, qd: np.ndarray | None = None):
         """J_b (3x5) of each body (nu_b = J_b qd, in the body's frame) and, if qd is given,
         Jdot_b. Returns (J, Jdot) stacked as (3, 3, 5) arrays (Jdot None without qd)."""
@@ -163,86 +250,6 @@ class AuvmsDynamics:
                 jac_dot[b, :2] = -rates[b] * (rts @ jp[b]) + rt @ jpdot[b]
         return jac, jac_dot
 
-    # -- the terms of the equations of motion ----------------------------------------------
-    def body_terms(self, q: np.ndarray, qd_r: np.ndarray):
-        """(J, nu, h): the nine body-frame velocity rows J (9x5, rows (u, v, w) of vehicle,
-        link 1, link 2), the body velocities nu = J qd_r, and the inertial body-frame forces
-        h = M_b Jdot_b qd_r + C_b(nu_b) nu_b, so that C(q, qd_r) qd_r = J^T h.
-
-        Scalar closed forms of the terms of body_jacobians(), which this fast path is tested
-        against."""
-        p = self.params
-        m = self.m_total
-        _, _, psi, q1, q2 = q
-        xd, yd, w0, dq1, dq2 = qd_r
-        w1, w2 = w0 + dq1, w0 + dq1 + dq2
-        c0, s0 = math.cos(psi), math.sin(psi)
-        c1, s1 = math.cos(psi + q1), math.sin(psi + q1)
-        c2, s2 = math.cos(psi + q1 + q2), math.sin(psi + q1 + q2)
-        cq2, sq2 = math.cos(q2), math.sin(q2)
-        cq1, sq1 = math.cos(q1), math.sin(q1)
-        cq12, sq12 = math.cos(q1 + q2), math.sin(q1 + q2)
-        bx, by = p.base_x, p.base_y
-        h1, h2, l1 = 0.5 * p.l1, 0.5 * p.l2, p.l1
-        # Base offset projected on the links' axes: R_b^T R(psi) (bx, by) = (dot, -cross).
-        b_dot_e1, b_cross_e1 = bx * cq1 + by * sq1, bx * sq1 - by * cq1
-        b_dot_e2, b_cross_e2 = bx * cq12 + by * sq12, bx * sq12 - by * cq12
-        # Rows (u, v) of body b: x, y columns are R_b^T; a revolute column with lever d
-        # (from its pivot to the body centre) is (d x e_b, d . e_b).
-        jac = np.array([
-            [c0, s0, 0.0, 0.0, 0.0],
-            [-s0, c0, 0.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0, 0.0],
-            [c1, s1, b_cross_e1, 0.0, 0.0],
-            [-s1, c1, b_dot_e1 + h1, h1, 0.0],
-            [0.0, 0.0, 1.0, 1.0, 0.0],
-            [c2, s2, b_cross_e2 + l1 * sq2, l1 * sq2, 0.0],
-            [-s2, c2, b_dot_e2 + l1 * cq2 + h2, l1 * cq2 + h2, h2],
-            [0.0, 0.0, 1.0, 1.0, 1.0]])
-        nu = jac @ qd_r
-        u0, v0, u1, v1, u2, v2 = nu[0], nu[1], nu[3], nu[4], nu[6], nu[7]
-        # Centripetal acceleration of each centre at qdd = 0, in the body's own frame:
-        # a = -(w0^2 Rb + w1^2 (l1 or h1) e1 [+ w2^2 h2 e2]), then R_b^T a.
-        a1u = -(w0 * w0 * b_dot_e1 + w1 * w1 * h1)
-        a1v = w0 * w0 * b_cross_e1
-        a2u = -(w0 * w0 * b_dot_e2 + w1 * w1 * l1 * cq2 + w2 * w2 * h2)
-        a2v = w0 * w0 * b_cross_e2 + w1 * w1 * l1 * sq2
-        # h = M_b (R^T a0 + w (v, -u)) + C_b(nu) nu, i.e. per body (Fossen's m2c yaw term is
-        # the Munk moment (m22 - m11) u v):
-        h = np.empty(9)
-        for b, (u, v, w, au, av) in enumerate(((u0, v0, w0, 0.0, 0.0), (u1, v1, w1, a1u, a1v),
-                                               (u2, v2, w2, a2u, a2v))):
-            m11, m22 = m[b, 0], m[b, 1]
-            h[3 * b] = m11 * au + (m11 - m22) * v * w
-            h[3 * b + 1] = m22 * av + (m11 - m22) * u * w
-            h[3 * b + 2] = (m22 - m11) * u * v
-        return jac, nu, h
-
-    def body_damping(self, nu: np.ndarray) -> np.ndarray:
-        """Body-frame damping forces D_b(nu_b) nu_b (9): Fossen's linear plus quadratic
-        vehicle damping, and each link's cross-flow drag as force and moment at its centre."""
-        h = np.zeros(9)
-        if not self.hydrodynamics:
-            return h
-        p = self.params
-        u0, v0, w0 = nu[0], nu[1], nu[2]
-        h[0] = -(p.X_u + p.X_uu * abs(u0)) * u0
-        h[1] = -(p.Y_v + p.Y_vv * abs(v0)) * v0
-        h[2] = -(p.N_r + p.N_rr * abs(w0)) * w0
-        for b, (half, coeff) in ((1, self._links[0]), (2, self._links[1])):
-            h[3 * b + 1], h[3 * b + 2] = cross_flow_drag(nu[3 * b + 1], nu[3 * b + 2], half, coeff)
-        return h
-
-    def mass_matrices(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M_RB(q), M_A(q)): rigid-body and added-mass parts of M(q)."""
-        jac, _, _ = self.body_terms(q, np.zeros(N_DOF))
-        return (jac.T @ (self.m_rb.reshape(9, 1) * jac), jac.T @ (self.m_a.reshape(9, 1) * jac))
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """M(q) = M_RB(q) + M_A(q), symmetric positive definite."""
-        jac, _, _ = self.body_terms(q, np.zeros(N_DOF))
-        return jac.T @ (self.m_total.reshape(9, 1) * jac)
-
     @staticmethod
     def body_coriolis(m_diag: np.ndarray, nu: np.ndarray) -> np.ndarray:
         """Fossen's skew-symmetric C_b(nu) for a diagonal body mass (m11, m22, m33)."""
@@ -261,52 +268,97 @@ class AuvmsDynamics:
                              + self.body_coriolis(self.m_total[b], nu) @ jac[b])
         return c
 
-    def damping_vector(self, q: np.ndarray, qd_r: np.ndarray) -> np.ndarray:
-        """D(q, qd_r) qd_r: vehicle linear and quadratic damping plus link cross-flow drag, as
-        generalized forces on the left-hand side (dissipative: qd_r . D qd_r >= 0)."""
-        jac, nu, _ = self.body_terms(q, qd_r)
-        return jac.T @ self.body_damping(nu)
+    # -- the terms of the equations of motion: closed forms --------------------------------
+    def terms(self, q, qd_r, include_damping: bool = True) -> tuple[tuple, tuple]:
+        """(M(q) packed as in auvmslib.spd5, n(q, qd_r) = C qd_r + D qd_r + g) as tuples of
+        floats; without include_damping n lacks D qd_r. q, qd_r: sequences of 5 floats.
 
-    def restoring_vector(self, q: np.ndarray) -> np.ndarray:
-        """g(q): zero in the horizontal plane with neutral buoyancy."""
-        return np.zeros(N_DOF)
+        n = J^T f with the body-frame forces f = h + d of each body: h = M_b Jdot_b qd_r +
+        C_b(nu_b) nu_b (Fossen's m2c; its yaw entry is the Munk moment (m22 - m11) u v), d
+        the damping forces: Fossen's linear plus quadratic vehicle damping, and each link's
+        cross-flow drag as force and moment at its centre. g = 0 in this plane."""
+        rows = arm_rows(self.geometry, q[2], q[3], q[4])
+        c0, s0, c1, s1, c2, s2, a_1, b_1, a_2, a2, b_2, b2, bd1, bc1, bd2, bc2, l1c2, l1s2 = rows
+        _, _, h1, h2, _ = self.geometry
+        masses = self._masses
+        mass = packed_mass(rows, h1, h2, masses)
+        mu0, mv0, _, mu1, mv1, _, mu2, mv2, _ = masses
+        # nu = J qd_r, row by row (arm_rows).
+        xd, yd, w0, dq1, dq2 = qd_r
+        w1 = w0 + dq1
+        w2 = w1 + dq2
+        u0, v0 = c0 * xd + s0 * yd, -s0 * xd + c0 * yd
+        u1, v1 = c1 * xd + s1 * yd + a_1 * w0, -s1 * xd + c1 * yd + b_1 * w0 + h1 * dq1
+        u2 = c2 * xd + s2 * yd + a_2 * w0 + a2 * dq1
+        v2 = -s2 * xd + c2 * yd + b_2 * w0 + b2 * dq1 + h2 * dq2
+        # Centripetal acceleration of each link's centre at qdd = 0 in its own frame:
+        # R_b^T a with a = -(w0^2 R base + w1^2 (h1 or l1) e1 [+ w2^2 h2 e2]).
+        w00, w11 = w0 * w0, w1 * w1
+        a1u, a1v = -(w00 * bd1 + w11 * h1), w00 * bc1
+        a2u = -(w00 * bd2 + w11 * l1c2 + w2 * w2 * h2)
+        a2v = w00 * bc2 + w11 * l1s2
+        f0, f1, f2 = (mu0 - mv0) * v0 * w0, (mu0 - mv0) * u0 * w0, (mv0 - mu0) * u0 * v0
+        f3 = mu1 * a1u + (mu1 - mv1) * v1 * w1
+        f4 = mv1 * a1v + (mu1 - mv1) * u1 * w1
+        f5 = (mv1 - mu1) * u1 * v1
+        f6 = mu2 * a2u + (mu2 - mv2) * v2 * w2
+        f7 = mv2 * a2v + (mu2 - mv2) * u2 * w2
+        f8 = (mv2 - mu2) * u2 * v2
+        if include_damping and self.hydrodynamics:
+            x_u, x_uu, y_v, y_vv, n_r, n_rr, half1, coeff1, half2, coeff2 = self._damping
+            f0 -= (x_u + x_uu * abs(u0)) * u0
+            f1 -= (y_v + y_vv * abs(v0)) * v0
+            f2 -= (n_r + n_rr * abs(w0)) * w0
+            force, moment = cross_flow_drag(v1, w1, half1, coeff1)
+            f4, f5 = f4 + force, f5 + moment
+            force, moment = cross_flow_drag(v2, w2, half2, coeff2)
+            f7, f8 = f7 + force, f8 + moment
+        bias = (c0 * f0 - s0 * f1 + c1 * f3 - s1 * f4 + c2 * f6 - s2 * f7,
+                s0 * f0 + c0 * f1 + s1 * f3 + c1 * f4 + s2 * f6 + c2 * f7,
+                f2 + a_1 * f3 + b_1 * f4 + f5 + a_2 * f6 + b_2 * f7 + f8,
+                h1 * f4 + f5 + a2 * f6 + b2 * f7 + f8,
+                h2 * f7 + f8)
+        return mass, bias
 
-    def thrust_to_generalized(self, q: np.ndarray, thrust: np.ndarray) -> np.ndarray:
-        """Generalized force of thruster forces f: J_0^T B f (body-frame wrench to inertial)."""
-        x_b, y_b, n = self.B @ thrust
-        c, s = math.cos(q[2]), math.sin(q[2])
-        return np.array([c * x_b - s * y_b, s * x_b + c * y_b, n, 0.0, 0.0])
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """M(q) = M_RB(q) + M_A(q), symmetric positive definite."""
+        return spd5.unpacked(self.terms(q, (0.0,) * N_DOF)[0])
 
     def bias_vector(self, q: np.ndarray, qd_r: np.ndarray) -> np.ndarray:
         """n(q, qd_r) = C(q, qd_r) qd_r + D(q, qd_r) qd_r + g(q)."""
-        jac, nu, h = self.body_terms(q, qd_r)
-        return jac.T @ (h + self.body_damping(nu)) + self.restoring_vector(q)
+        return np.array(self.terms(q, qd_r)[1])
 
-    def relative_velocity(self, qd: np.ndarray, current: np.ndarray) -> np.ndarray:
+    def damping_vector(self, q: np.ndarray, qd_r: np.ndarray) -> np.ndarray:
+        """D(q, qd_r) qd_r: vehicle linear and quadratic damping plus link cross-flow drag, as
+        generalized forces on the left-hand side (dissipative: qd_r . D qd_r >= 0)."""
+        return self.bias_vector(q, qd_r) - np.array(self.terms(q, qd_r, False)[1])
+
+    def relative_velocity(self, qd, current) -> tuple:
         """qd_r = qd - (Vx, Vy, 0, 0, 0): velocity through the water (qd without hydrodynamics)."""
-        qd_r = qd.copy()
-        if self.hydrodynamics:
-            qd_r[:2] -= current
-        return qd_r
+        if not self.hydrodynamics:
+            return tuple(qd)
+        return (qd[0] - current[0], qd[1] - current[1], qd[2], qd[3], qd[4])
 
-    def mass_and_bias(self, q: np.ndarray, qd_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M(q), n(q, qd_r)) from one evaluation of the body terms."""
-        jac, nu, h = self.body_terms(q, qd_r)
-        mass = jac.T @ (self.m_total.reshape(9, 1) * jac)
-        return mass, jac.T @ (h + self.body_damping(nu)) + self.restoring_vector(q)
-
-    def accelerations(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
-                      current: np.ndarray) -> np.ndarray:
+    def accelerations(self, q, qd, tau, current) -> tuple:
         """qdd from M(q) qdd = tau - n(q, qd_r)."""
-        mass, bias = self.mass_and_bias(q, self.relative_velocity(qd, current))
-        return np.linalg.solve(mass, tau - bias)
+        mass, bias = self.terms(q, self.relative_velocity(qd, current))
+        return spd5.solve(spd5.factor(mass), [t - n for t, n in zip(tau, bias)])
 
-    def kinetic_energy(self, q: np.ndarray, qd: np.ndarray, current: np.ndarray) -> float:
+    def body_wrench(self, thrust) -> tuple[float, float, float]:
+        """(X_b, Y_b, N) = B f: the body-frame wrench of the thruster forces f (interfaces.md)."""
+        ty, tx = self.params.thruster_y, self.params.thruster_x
+        f1, f2, f3, f4 = thrust
+        return f1 + f2, f3 + f4, -ty * f1 + ty * f2 + tx * f3 - tx * f4
+
+    def kinetic_energy(self, q, qd, current) -> float:
         """Kinetic energy of the bodies (absolute velocity) and of the added fluid mass
-        (velocity through the water)."""
-        m_rb, m_a = self.mass_matrices(q)
-        qd_r = self.relative_velocity(qd, current)
-        return 0.5 * (qd @ m_rb @ qd + qd_r @ m_a @ qd_r)
+        (velocity through the water): (qd^T M_RB qd + qd_r^T M_A qd_r) / 2."""
+        rows = arm_rows(self.geometry, q[2], q[3], q[4])
+        _, _, h1, h2, _ = self.geometry
+        rigid = packed_mass(rows, h1, h2, self._rigid_masses)
+        added = packed_mass(rows, h1, h2, self._added_masses)
+        return 0.5 * (quadratic_form(rigid, qd)
+                      + quadratic_form(added, self.relative_velocity(qd, current)))
 
 
 _GAUSS2 = 1.0 / math.sqrt(3.0)
@@ -319,17 +371,21 @@ def cross_flow_drag(v: float, w: float, half: float, coeff: float) -> tuple[floa
 
     Exact: the interval is split where v_n changes sign, and on each piece the integrands are
     polynomials of degree <= 3, which two-point Gauss-Legendre integrates exactly."""
-    pieces = [(-half, half)]
-    if w != 0.0:
-        root = -v / w
-        if -half < root < half:
-            pieces = [(-half, root), (root, half)]
-    force = moment = 0.0
-    for lo, hi in pieces:
-        mid, rad = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        for sigma in (mid - rad * _GAUSS2, mid + rad * _GAUSS2):
-            vn = v + w * sigma
-            density = rad * vn * abs(vn)
-            force += density
-            moment += sigma * density
-    return coeff * force, coeff * moment
+    if w != 0.0 and -half < -v / w < half:
+        force_lo, moment_lo = _gauss_piece(v, w, -half, -v / w)
+        force_hi, moment_hi = _gauss_piece(v, w, -v / w, half)
+        return coeff * (force_lo + force_hi), coeff * (moment_lo + moment_hi)
+    # One piece, symmetric about the centre (the common case, written out).
+    sigma = half * _GAUSS2
+    vn_1, vn_2 = v - w * sigma, v + w * sigma
+    density_1, density_2 = half * vn_1 * abs(vn_1), half * vn_2 * abs(vn_2)
+    return coeff * (density_1 + density_2), coeff * (sigma * (density_2 - density_1))
+
+
+def _gauss_piece(v: float, w: float, lo: float, hi: float) -> tuple[float, float]:
+    """Two-point Gauss-Legendre integrals of v_n |v_n| and sigma v_n |v_n| over [lo, hi]."""
+    mid, rad = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    sigma_1, sigma_2 = mid - rad * _GAUSS2, mid + rad * _GAUSS2
+    vn_1, vn_2 = v + w * sigma_1, v + w * sigma_2
+    density_1, density_2 = rad * vn_1 * abs(vn_1), rad * vn_2 * abs(vn_2)
+    return density_1 + density_2, sigma_1 * density_1 + sigma_2 * density_2

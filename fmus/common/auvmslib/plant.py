@@ -11,12 +11,13 @@ sample, so the noise sequence does not depend on the communication step.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .dynamics import N_THRUSTERS, AuvmsDynamics, end_effector, end_effector_jacobian
+from .dynamics import N_THRUSTERS, AuvmsDynamics, end_effector_kinematics
 from .parameters import NONNEGATIVE, PlantParameters, param_field, validate_fields, \
     validate_parameters
 
@@ -83,8 +84,9 @@ class PlantSettings:
         return validate_fields(self)
 
     @property
-    def disturbance(self) -> np.ndarray:
-        return np.array([self.dist_X, self.dist_Y, self.dist_N, self.dist_tau1, self.dist_tau2])
+    def disturbance(self) -> tuple[float, ...]:
+        return tuple(float(v) for v in (self.dist_X, self.dist_Y, self.dist_N, self.dist_tau1,
+                                        self.dist_tau2))
 
     @property
     def noise_mean(self) -> np.ndarray:
@@ -119,11 +121,78 @@ class SensorNoise:
         return self.value
 
 
-def measured_quantities(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+def measured_quantities(q, qd) -> list:
     """(x, y, psi, u, v, r, q1, q2, dq1, dq2): the quantities the sensors measure."""
     c, s = math.cos(q[2]), math.sin(q[2])
-    return np.array([q[0], q[1], q[2], c * qd[0] + s * qd[1], -s * qd[0] + c * qd[1], qd[2],
-                     q[3], q[4], qd[3], qd[4]])
+    return [q[0], q[1], q[2], c * qd[0] + s * qd[1], -s * qd[0] + c * qd[1], qd[2],
+            q[3], q[4], qd[3], qd[4]]
+
+
+def _saturated(values, limit: float, count: int) -> list[float]:
+    """`count` values clipped to [-limit, limit], as floats (NaN passes through)."""
+    clipped = [-limit if v < -limit else limit if v > limit else float(v) for v in values]
+    if len(clipped) != count:
+        raise ValueError(f"expected {count} commands, got {len(clipped)}")
+    return clipped
+
+
+def _lag(target, value, time_constant: float) -> np.ndarray:
+    """Derivative of a first-order lag towards `target` (zero if the lag is off)."""
+    value = np.asarray(value, float)
+    return (np.asarray(target, float) - value) / time_constant if time_constant > 0 \
+        else np.zeros_like(value)
+
+
+class LagRk4:
+    """Classic RK4 over a sub-step h of first-order lags x' = (target - x) / T, in closed form.
+
+    The lags are linear, so each RK4 stage value is a weighted sum: with a = h / T, stage i of
+    a lag towards a constant target c is c - (c - x) gaps[i], and the new value is
+    c - (c - x) gap; a lag towards a target y_i that changes from stage to stage (a sensor
+    following the motion) ends at weights[0] x + sum_i weights[i] y_i. T = 0: no lag (the
+    state is unused and stays)."""
+
+    def __init__(self, time_constant: float, h: float):
+        self.active = time_constant > 0
+        a = h / time_constant if self.active else 0.0
+        gaps = [1.0]
+        for weight in (0.5 * a, 0.5 * a, a):
+            gaps.append(1.0 - weight * gaps[-1])
+        self.gaps = tuple(gaps)
+        self.gap = 1.0 - a / 6.0 * (gaps[0] + 2.0 * gaps[1] + 2.0 * gaps[2] + gaps[3])
+        # The same recurrence on coefficients of (x, y_1, y_2, y_3, y_4).
+        def unit(k):
+            return [1.0 if i == k else 0.0 for i in range(5)]
+        x, stage, errors = unit(0), unit(0), []
+        for i, weight in enumerate((0.5 * a, 0.5 * a, a, None)):
+            error = [y - v for y, v in zip(unit(i + 1), stage)]
+            errors.append(error)
+            if weight is not None:
+                stage = [v + weight * e for v, e in zip(x, error)]
+        e1, e2, e3, e4 = errors
+        self.weights = tuple(v + a / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                             for v, k1, k2, k3, k4 in zip(x, e1, e2, e3, e4))
+
+    def advance(self, state: list, target) -> list:
+        """The lag states after the sub-step towards a constant target."""
+        if not self.active:
+            return state
+        gap = self.gap
+        return [c - (c - v) * gap for v, c in zip(state, target)]
+
+    def advance_tracking(self, state: list, stage_targets: list) -> list:
+        """The lag states after the sub-step towards the targets at the four RK4 stages."""
+        if not self.active:
+            return state
+        w0, w1, w2, w3, w4 = self.weights
+        return [w0 * v + w1 * y1 + w2 * y2 + w3 * y3 + w4 * y4
+                for v, y1, y2, y3, y4 in zip(state, *stage_targets)]
+
+
+@functools.lru_cache(maxsize=64)
+def lag_rk4(time_constant: float, h: float) -> LagRk4:
+    """LagRk4 per (T, h): the weights are computed once per sub-step length."""
+    return LagRk4(time_constant, h)
 
 
 class AuvmsPlantModel:
@@ -134,13 +203,14 @@ class AuvmsPlantModel:
         self.params = validate_parameters(params)
         self.settings = settings.validate()
         self.dynamics = AuvmsDynamics(params, settings.hydrodynamics)
-        self.current = (np.array([settings.current_x, settings.current_y])
-                        if settings.hydrodynamics else np.zeros(2))
+        # Python floats, not numpy scalars: the equations of motion run in scalar arithmetic.
+        self.current = ((float(settings.current_x), float(settings.current_y))
+                        if settings.hydrodynamics else (0.0, 0.0))
         self.disturbance = settings.disturbance
         self.noise = SensorNoise(settings.noise_seed, params.sensor_period, settings.noise_mean,
                                  settings.noise_std, settings.noise_enabled)
-        self.thrust_cmd = np.zeros(N_THRUSTERS)
-        self.torque_cmd = np.zeros(N_JOINTS)
+        self.thrust_cmd = [0.0] * N_THRUSTERS
+        self.torque_cmd = [0.0] * N_JOINTS
         self.time = 0.0
         self.state = self.initial_state()
 
@@ -156,40 +226,43 @@ class AuvmsPlantModel:
 
     def set_commands(self, thrust_cmd, torque_cmd) -> None:
         """Commanded thruster forces (4) and joint torques (2), held until the next call."""
-        self.thrust_cmd = np.clip(np.asarray(thrust_cmd, float), -self.params.thrust_max,
-                                  self.params.thrust_max)
-        self.torque_cmd = np.clip(np.asarray(torque_cmd, float), -self.params.torque_max,
-                                  self.params.torque_max)
+        self.thrust_cmd = _saturated(thrust_cmd, self.params.thrust_max, N_THRUSTERS)
+        self.torque_cmd = _saturated(torque_cmd, self.params.torque_max, N_JOINTS)
 
     # -- right-hand side -------------------------------------------------------------------
-    def _lag(self, target: np.ndarray, value: np.ndarray, time_constant: float) -> np.ndarray:
-        return (target - value) / time_constant if time_constant > 0 else np.zeros_like(value)
+    def _accelerations(self, q, qd, wrench, torque) -> tuple:
+        """qdd at (q, qd) with the body-frame thruster wrench (X_b, Y_b, N) and joint torques."""
+        c, s = math.cos(q[2]), math.sin(q[2])
+        x_b, y_b, n = wrench
+        d = self.disturbance
+        tau = (c * x_b - s * y_b + d[0], s * x_b + c * y_b + d[1], n + d[2],
+               torque[0] + d[3], torque[1] + d[4])
+        return self.dynamics.accelerations(q, qd, tau, self.current)
 
-    def _actuator_outputs(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _actuator_outputs(self, state):
         """Actual thrust and torque: the lag states, or the commands if a lag is zero."""
         p = self.params
         thrust = state[THRUST] if p.T_thruster > 0 else self.thrust_cmd
         torque = state[TORQUE] if p.T_motor > 0 else self.torque_cmd
         return thrust, torque
 
-    def derivatives(self, state: np.ndarray) -> np.ndarray:
+    def derivatives(self, state) -> np.ndarray:
+        """The right-hand side of the 26 state equations (step() integrates the same
+        equations, organized for speed)."""
         p = self.params
-        q, qd = state[Q], state[QD]
+        q, qd = list(state[Q]), list(state[QD])
         thrust, torque = self._actuator_outputs(state)
-        tau = self.dynamics.thrust_to_generalized(q, thrust) + self.disturbance
-        tau[3:] += torque
         dx = np.empty(STATE_SIZE)
         dx[Q] = qd
-        dx[QD] = self.dynamics.accelerations(q, qd, tau, self.current)
-        dx[THRUST] = self._lag(self.thrust_cmd, state[THRUST], p.T_thruster)
-        dx[TORQUE] = self._lag(self.torque_cmd, state[TORQUE], p.T_motor)
-        dx[SENSOR] = self._lag(measured_quantities(q, qd), state[SENSOR], p.T_sensor)
+        dx[QD] = self._accelerations(q, qd, self.dynamics.body_wrench(thrust), torque)
+        dx[THRUST] = _lag(self.thrust_cmd, state[THRUST], p.T_thruster)
+        dx[TORQUE] = _lag(self.torque_cmd, state[TORQUE], p.T_motor)
+        dx[SENSOR] = _lag(measured_quantities(q, qd), state[SENSOR], p.T_sensor)
         return dx
 
     # -- integration -----------------------------------------------------------------------
-    def _turn_substeps(self, x: np.ndarray, block: float) -> int:
+    def _turn_substeps(self, qd, block: float) -> int:
         """Sub-steps of a block so that no body turns more than max_turn_per_substep in one."""
-        qd = x[QD]
         fastest = max(abs(qd[2]), abs(qd[2] + qd[3]), abs(qd[2] + qd[3] + qd[4]))
         return max(1, math.ceil(fastest * block / self.params.max_turn_per_substep - 1e-9))
 
@@ -201,17 +274,12 @@ class AuvmsPlantModel:
         of 0.01 s and two of 0.005 s take the same sub-steps (bit-identical results)."""
         blocks = max(1, math.ceil(step / self.params.h_max - 1e-9))
         block = step / blocks
-        x = self.state
-        f = self.derivatives
+        x = self.state.tolist()
         for _ in range(blocks):
-            n = self._turn_substeps(x, block)
-            h = block / n
+            n = self._turn_substeps(x[QD], block)
             for _ in range(n):
-                k1 = f(x)
-                k2 = f(x + 0.5 * h * k1)
-                k3 = f(x + 0.5 * h * k2)
-                k4 = f(x + h * k3)
-                x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                x = self._rk4(x, block / n)
+        x = np.array(x)
         if not np.isfinite(x).all():
             bad = [STATE_NAMES[i] for i in np.flatnonzero(~np.isfinite(x))][:3]
             raise SimulationError(f"the plant state became non-finite during the step from "
@@ -220,10 +288,49 @@ class AuvmsPlantModel:
         self.state = x
         self.time += step
 
+    def _rk4(self, x: list, h: float) -> list:
+        """One classic RK4 sub-step of all 26 states (as a list of floats).
+
+        The same arithmetic as RK4 on derivatives(), arranged for speed: the actuator and
+        sensor lags are linear, so their RK4 stages are weighted sums (LagRk4) of the lag
+        state, the command or the sensed quantities at the four stages; only the mechanics
+        needs the equations of motion at each stage."""
+        p = self.params
+        q, qd = x[0:5], x[5:10]
+        thrust, torque = self._actuator_outputs(x)
+        thrust_lag, torque_lag = lag_rk4(p.T_thruster, h), lag_rk4(p.T_motor, h)
+        # Actuator outputs at stage i: command - (command - output) * gaps[i]; linear in the
+        # forces, so the thrusters' body-frame wrench follows the same weights.
+        x_c, y_c, n_c = self.dynamics.body_wrench(self.thrust_cmd)
+        x_f, y_f, n_f = self.dynamics.body_wrench(thrust)
+        x_g, y_g, n_g = x_c - x_f, y_c - y_f, n_c - n_f
+        (t1_c, t2_c), (t1, t2) = self.torque_cmd, torque
+        t1_g, t2_g = t1_c - t1, t2_c - t2
+        stage_q, stage_qd, stage_qdd = [q], [qd], []
+        for i, weight in enumerate((0.5 * h, 0.5 * h, h, None)):
+            g, g_t = thrust_lag.gaps[i], torque_lag.gaps[i]
+            qdd = self._accelerations(stage_q[i], stage_qd[i],
+                                      (x_c - x_g * g, y_c - y_g * g, n_c - n_g * g),
+                                      (t1_c - t1_g * g_t, t2_c - t2_g * g_t))
+            stage_qdd.append(qdd)
+            if weight is not None:
+                stage_q.append([a + weight * b for a, b in zip(q, stage_qd[i])])
+                stage_qd.append([a + weight * b for a, b in zip(qd, qdd)])
+        sixth = h / 6.0
+        new = [a + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+               for a, k1, k2, k3, k4 in zip(q, *stage_qd)]
+        new += [a + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                for a, k1, k2, k3, k4 in zip(qd, *stage_qdd)]
+        new += thrust_lag.advance(x[10:14], self.thrust_cmd)
+        new += torque_lag.advance(x[14:16], self.torque_cmd)
+        sensed = [measured_quantities(a, b) for a, b in zip(stage_q, stage_qd)]
+        new += lag_rk4(p.T_sensor, h).advance_tracking(x[16:26], sensed)
+        return new
+
     # -- outputs ---------------------------------------------------------------------------
     def true_measured(self) -> np.ndarray:
         """The true values of the measured quantities."""
-        return measured_quantities(self.state[Q], self.state[QD])
+        return np.array(measured_quantities(self.state[Q], self.state[QD]))
 
     def measured(self) -> np.ndarray:
         """What the sensors report now: filtered quantities plus the held noise sample."""
@@ -232,11 +339,13 @@ class AuvmsPlantModel:
 
     def end_effector(self) -> tuple[np.ndarray, np.ndarray]:
         """True end-effector position and velocity."""
-        q, qd = self.state[Q], self.state[QD]
-        return (end_effector(self.params, q), end_effector_jacobian(self.params, q) @ qd)
+        position, velocity, _, _, _ = end_effector_kinematics(self.params, self.state[Q],
+                                                              self.state[QD])
+        return np.array(position), np.array(velocity)
 
     def actuator_outputs(self) -> tuple[np.ndarray, np.ndarray]:
-        return self._actuator_outputs(self.state)
+        thrust, torque = self._actuator_outputs(self.state)
+        return np.array(thrust, float), np.array(torque, float)
 
     def kinetic_energy(self) -> float:
         return self.dynamics.kinetic_energy(self.state[Q], self.state[QD], self.current)
