@@ -294,8 +294,8 @@ def make_parser() -> argparse.ArgumentParser:
                         help="simulated seconds (default 180, the paper's scenario)")
     parser.add_argument("--skip", action="append", default=[],
                         choices=("libcosim", "run-py", "breakdown"), help="leave a part out")
-    parser.add_argument("--json", type=Path, default=DEFAULT_JSON,
-                        help=f"write the figures here (default {DEFAULT_JSON.relative_to(PROJECT_ROOT)})")
+    parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help="write the figures "
+                        f"here (default {DEFAULT_JSON.relative_to(PROJECT_ROOT)})")
     parser.add_argument("--compare", type=Path, help="an earlier --json file to compare with")
     return parser
 

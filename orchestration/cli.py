@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -47,6 +48,12 @@ def _assignment(text: str) -> tuple[str, float | int | bool]:
         raise argparse.ArgumentTypeError(f"'{text}': '{value}' is not a number or true/false")
     return name, int(number) if number.is_integer() and "." not in value and "e" not in lowered \
         else number
+
+
+def _jobs(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number >= 1")
+    return int(text)
 
 
 def _positive(text: str) -> float:
@@ -89,6 +96,9 @@ def make_parser() -> argparse.ArgumentParser:
                           "(repeatable; the result is named after the file)")
     run.add_argument("-o", "--output", type=Path,
                      help="results folder (default: results/<scenario>/)")
+    run.add_argument("-j", "--jobs", type=_jobs, default=os.cpu_count() or 1,
+                     help="runs at once, each in its own process (default: the number of "
+                          "CPUs)")
     regress = commands.add_parser("regress", help="compare runs with the stored references")
     common(regress)
     regress.add_argument("--references", type=Path, default=REFERENCE_DIR,
@@ -111,6 +121,50 @@ def _simulate(ssp: Path, args, overrides: dict | None = None) -> "np.ndarray":
                                progress=not args.quiet)
 
 
+def _simulate_to_csv(ssp: Path, scenario: str, parameters: dict, stop_time, step,
+                     csv_path: Path, progress: bool = False) -> "np.ndarray":
+    """Run one system and write its CSV (in a worker process, or in this one)."""
+    from orchestration.ssp_master import SspSystem, write_csv
+    with SspSystem(ssp) as system:
+        result = system.simulate(parameter_set=scenario, parameters=parameters,
+                                 stop_time=stop_time, step_size=step, progress=progress)
+    write_csv(result, csv_path)
+    return result
+
+
+def _simulate_all(systems: dict[str, Path], args, folder: Path) -> dict[str, "np.ndarray"]:
+    """Every system's run, written to folder/<name>.csv, in `args.jobs` worker processes at
+    once (runs are deterministic, so the results equal those of one process)."""
+    jobs = min(args.jobs, len(systems))
+    if jobs == 1:
+        results = {}
+        for name, path in systems.items():
+            if not args.quiet:
+                print(f"[run] {path.name}: scenario '{args.scenario}'", file=sys.stderr,
+                      flush=True)
+            results[name] = _simulate_to_csv(path, args.scenario, dict(args.set),
+                                             args.stop_time, args.step, folder / f"{name}.csv",
+                                             progress=not args.quiet)
+        return results
+    from concurrent.futures import ProcessPoolExecutor
+    from multiprocessing import get_context
+    started = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+        futures = {name: pool.submit(_simulate_to_csv, path, args.scenario, dict(args.set),
+                                     args.stop_time, args.step, folder / f"{name}.csv")
+                   for name, path in systems.items()}
+        if not args.quiet:
+            print(f"[run] {', '.join(systems)}: scenario '{args.scenario}', {jobs} processes",
+                  file=sys.stderr, flush=True)
+        results = {}
+        for name, future in futures.items():
+            results[name] = future.result()
+            if not args.quiet:
+                print(f"[run] {name} done after {time.perf_counter() - started:.1f} s",
+                      file=sys.stderr, flush=True)
+    return results
+
+
 def _systems(args) -> dict[str, Path]:
     from orchestration.ssp_build import ssp_path
     if getattr(args, "ssp", None):
@@ -122,14 +176,11 @@ def command_run(args) -> int:
     from orchestration.figures import write_figures
     from orchestration.metrics import controller_metrics
     from orchestration.report import atomic_output_dir, write_report
-    from orchestration.ssp_master import write_csv
     systems = _systems(args)
     output = args.output or PROJECT_ROOT / "results" / args.scenario
     started = time.perf_counter()
-    results = {name: _simulate(path, args) for name, path in systems.items()}
     with atomic_output_dir(output) as folder:
-        for name, result in results.items():
-            write_csv(result, folder / f"{name}.csv")
+        results = _simulate_all(systems, args, folder)
         metrics = {name: controller_metrics(result) for name, result in results.items()}
         figures = write_figures(results, folder)
         write_report(metrics, folder, args.scenario, "every 0.9 s (about 200 points, as the "

@@ -7,10 +7,10 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from orchestration.bootstrap import ensure_environment  # noqa: E402
 
-ensure_environment()
-
-from orchestration.cli import main  # noqa: E402
-
-sys.exit(main())
+# Guarded: worker processes (spawned, see cli.py) import this file as their main module.
+if __name__ == "__main__":
+    from orchestration.bootstrap import ensure_environment
+    ensure_environment()
+    from orchestration.cli import main
+    sys.exit(main())

@@ -847,9 +847,11 @@ def simulate_ssp(path: str | Path, ssd_name: str = DEFAULT_SSD, **options) -> np
 
 
 def write_csv(result: np.ndarray, path: str | Path) -> None:
-    """Write a result of simulate() as CSV: a header of field names, floats with 17
-    significant digits (they read back bit for bit), integers and booleans as 0/1 digits."""
-    formats = ["%d" if result.dtype[name].kind in "biu" else "%.17g"
-               for name in result.dtype.names]
-    np.savetxt(path, result, fmt=formats, delimiter=",", header=",".join(result.dtype.names),
-               comments="")
+    """Write a result of simulate() as CSV: a header of field names, floats in their shortest
+    round-trip form (repr: they read back bit for bit), integers and booleans as digits."""
+    names = result.dtype.names
+    columns = [result[name].astype(np.int64) if result.dtype[name].kind in "biu"
+               else result[name] for name in names]
+    lines = [",".join(names)]
+    lines += [",".join(map(repr, row)) for row in zip(*(c.tolist() for c in columns))]
+    Path(path).write_text("\n".join(lines) + "\n")

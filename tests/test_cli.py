@@ -47,6 +47,21 @@ def test_short_run_writes_results_tables_and_figures(tmp_path):
     assert "Table IV" in (out / "report.md").read_text()
 
 
+def test_runs_in_worker_processes_equal_runs_in_one_process(tmp_path):
+    """-j 2 runs the controllers in two processes at once; the CSVs are byte for byte those
+    of -j 1, and a failing run still leaves no results."""
+    for jobs in (1, 2):
+        result = run_cli("-c", "smc", "-c", "cflc", "--stop-time", "0.5", "-j", jobs,
+                         "-o", tmp_path / f"j{jobs}", "-q")
+        assert result.returncode == 0, result.stderr
+    for name in ("smc.csv", "cflc.csv", "metrics.json"):
+        assert (tmp_path / "j1" / name).read_bytes() == (tmp_path / "j2" / name).read_bytes()
+    failing = run_cli("-c", "smc", "-c", "cflc", "--stop-time", "0.5", "-j", 2,
+                      "--set", "plant.m_v=-1", "-o", tmp_path / "failed", "-q")
+    assert_one_line_error(failing, "m_v")
+    assert not (tmp_path / "failed").exists()
+
+
 def test_regression_check_passes_on_the_stored_references():
     result = run_cli("regress", "-c", "rsiflc", "-s", "paper", "-q")
     assert result.returncode == 0, result.stdout + result.stderr
@@ -64,6 +79,7 @@ def test_regression_check_fails_naming_the_variable_when_a_parameter_changes():
     (["-c", "lqr"], ["invalid choice: 'lqr'"]),
     (["-s", "stormy"], ["invalid choice: 'stormy'"]),
     (["--stop-time", "-3"], ["must be a finite number > 0"]),
+    (["-j", "0"], ["'0' is not a whole number >= 1"]),
     (["--ssp", "no/such/system.ssp"], ["no such SSP file"]),
     (["-c", "rsiflc", "--stop-time", "0.1", "--set", "plant.no_such_parameter=1"],
      ["no_such_parameter"]),

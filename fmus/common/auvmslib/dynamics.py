@@ -269,9 +269,11 @@ class AuvmsDynamics:
         return c
 
     # -- the terms of the equations of motion: closed forms --------------------------------
-    def terms(self, q, qd_r, include_damping: bool = True) -> tuple[tuple, tuple]:
+    def terms(self, q, qd, current=(0.0, 0.0),
+              include_damping: bool = True) -> tuple[tuple, tuple]:
         """(M(q) packed as in auvmslib.spd5, n(q, qd_r) = C qd_r + D qd_r + g) as tuples of
-        floats; without include_damping n lacks D qd_r. q, qd_r: sequences of 5 floats.
+        floats, qd_r = qd - (current, 0, 0, 0) (relative_velocity); without include_damping
+        n lacks D qd_r. q, qd: sequences of 5 floats.
 
         n = J^T f with the body-frame forces f = h + d of each body: h = M_b Jdot_b qd_r +
         C_b(nu_b) nu_b (Fossen's m2c; its yaw entry is the Munk moment (m22 - m11) u v), d
@@ -284,7 +286,9 @@ class AuvmsDynamics:
         mass = packed_mass(rows, h1, h2, masses)
         mu0, mv0, _, mu1, mv1, _, mu2, mv2, _ = masses
         # nu = J qd_r, row by row (arm_rows).
-        xd, yd, w0, dq1, dq2 = qd_r
+        xd, yd, w0, dq1, dq2 = qd
+        if self.hydrodynamics:
+            xd, yd = xd - current[0], yd - current[1]
         w1 = w0 + dq1
         w2 = w1 + dq2
         u0, v0 = c0 * xd + s0 * yd, -s0 * xd + c0 * yd
@@ -331,7 +335,8 @@ class AuvmsDynamics:
     def damping_vector(self, q: np.ndarray, qd_r: np.ndarray) -> np.ndarray:
         """D(q, qd_r) qd_r: vehicle linear and quadratic damping plus link cross-flow drag, as
         generalized forces on the left-hand side (dissipative: qd_r . D qd_r >= 0)."""
-        return self.bias_vector(q, qd_r) - np.array(self.terms(q, qd_r, False)[1])
+        undamped = self.terms(q, qd_r, include_damping=False)[1]
+        return self.bias_vector(q, qd_r) - np.array(undamped)
 
     def relative_velocity(self, qd, current) -> tuple:
         """qd_r = qd - (Vx, Vy, 0, 0, 0): velocity through the water (qd without hydrodynamics)."""
@@ -341,8 +346,9 @@ class AuvmsDynamics:
 
     def accelerations(self, q, qd, tau, current) -> tuple:
         """qdd from M(q) qdd = tau - n(q, qd_r)."""
-        mass, bias = self.terms(q, self.relative_velocity(qd, current))
-        return spd5.solve(spd5.factor(mass), [t - n for t, n in zip(tau, bias)])
+        mass, n = self.terms(q, qd, current)
+        return spd5.solve(spd5.factor(mass), (tau[0] - n[0], tau[1] - n[1], tau[2] - n[2],
+                                              tau[3] - n[3], tau[4] - n[4]))
 
     def body_wrench(self, thrust) -> tuple[float, float, float]:
         """(X_b, Y_b, N) = B f: the body-frame wrench of the thruster forces f (interfaces.md)."""
