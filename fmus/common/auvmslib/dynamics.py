@@ -94,10 +94,11 @@ def end_effector_kinematics(params: PlantParameters, q, qd) -> tuple:
     # Column k of a revolute coordinate: S (tip - pivot), S = [[0, -1], [1, 0]].
     row_x = (1.0, 0.0, -tip_y, -(link1_y + link2_y), -link2_y)
     row_y = (0.0, 1.0, tip_x, link1_x + link2_x, link2_x)
-    w0 = qd[2]
-    w1 = w0 + qd[3]
-    w2 = w1 + qd[4]
-    velocity = (sum(j * v for j, v in zip(row_x, qd)), sum(j * v for j, v in zip(row_y, qd)))
+    xd, yd, w0, dq1, dq2 = qd
+    w1 = w0 + dq1
+    w2 = w1 + dq2
+    velocity = (xd + row_x[2] * w0 + row_x[3] * dq1 + row_x[4] * dq2,
+                yd + row_y[2] * w0 + row_y[3] * dq1 + row_y[4] * dq2)
     jdot_qd = (-(w0 * w0 * base_x + w1 * w1 * link1_x + w2 * w2 * link2_x),
                -(w0 * w0 * base_y + w1 * w1 * link1_y + w2 * w2 * link2_y))
     return (q[0] + tip_x, q[1] + tip_y), velocity, row_x, row_y, jdot_qd
