@@ -1,5 +1,6 @@
 """`python orchestration/run.py`: results, regression check, and one-line errors (exit 2)."""
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -66,6 +67,22 @@ def test_regression_check_passes_on_the_stored_references():
     result = run_cli("regress", "-c", "rsiflc", "-s", "paper", "-q")
     assert result.returncode == 0, result.stdout + result.stderr
     assert "paper/rsiflc: ok" in result.stdout
+
+
+def test_update_classifies_rounding_sensitive_references(tmp_path):
+    """--update runs a twin with a 1e-12 change of the initial position: the chattering nominal
+    SMC amplifies it beyond the tolerances and is stored for statistical comparison, the
+    RSIFLC is not; both then pass the check."""
+    common = ("-s", "nominal", "--stop-time", "2", "--references", tmp_path, "-q")
+    update = run_cli("regress", "--update", "-c", "smc", "-c", "rsiflc", *common)
+    assert update.returncode == 0, update.stderr
+    assert "nominal/smc: compared statistically: a relative perturbation" in update.stdout
+    assert "nominal/rsiflc: compared statistically" not in update.stdout
+    modes = {name: json.loads((tmp_path / "nominal" / f"{name}.json").read_text())
+             ["comparison"]["mode"] for name in ("smc", "rsiflc")}
+    assert modes == {"smc": "statistical", "rsiflc": "pointwise"}
+    check = run_cli("regress", "-c", "smc", "-c", "rsiflc", *common)
+    assert check.returncode == 0 and check.stdout.count(": ok") == 2, check.stdout
 
 
 def test_regression_check_fails_naming_the_variable_when_a_parameter_changes():
