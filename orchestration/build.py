@@ -9,15 +9,21 @@ After pythonfmu has built an FMU, its binary becomes binaries/linux64/<id>_pytho
 the shim fmus/common/native/auvms_fmi2_shim.c (compiled into build/native/ when its source
 changed; its header says what it is for) takes its place as binaries/linux64/<id>.so. The FMUs ship linux64 binaries only: the
 other platforms' pythonfmu binaries are dropped, since they would bypass the shim.
+
+The FMUs run on the Python that builds them: the shim records this interpreter and its
+libpython (python_runtime()), loads them in hosts that are not Python processes, and each FMU
+documents them in documentation/python-runtime.txt.
 """
 from __future__ import annotations
 
 import argparse
 import hashlib
 import importlib.util
+import json
 import os
 import subprocess
 import sys
+import sysconfig
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
@@ -36,6 +42,10 @@ SHIM_LIBRARIES = ("-ldl", "-lpthread")
 BINARY_DIR = "binaries/linux64/"
 # The shim opens <id> + BACKEND_SUFFIX beside itself (BACKEND_SUFFIX in the shim's source).
 BACKEND_SUFFIX = "_pythonfmu.so"
+RUNTIME_NOTE = "documentation/python-runtime.txt"
+# pythonfmu options: every FMU saves, restores and serializes its complete state
+# (AuvmsSlave._get_fmu_state and the serialization hooks in auvmsfmi/slave.py).
+PYTHONFMU_OPTIONS = ("--handle-state", "--serialize-state")
 
 # Model name -> adapter script. The model name is the adapter's class name.
 FMU_SOURCES: dict[str, Path] = {
@@ -57,8 +67,16 @@ def _source_files(script: Path) -> list[Path]:
     return files
 
 
+def python_runtime() -> dict[str, str]:
+    """The Python the FMUs need: this interpreter (its site-packages hold numpy etc.) and the
+    libpython it runs on."""
+    library = Path(sysconfig.get_config_var("LIBDIR") or "") / (
+        sysconfig.get_config_var("INSTSONAME") or f"libpython{sysconfig.get_python_version()}.so")
+    return {"program": sys.executable, "libpython": str(library)}
+
+
 def source_digest(script: Path) -> str:
-    digest = hashlib.sha256()
+    digest = hashlib.sha256(json.dumps(python_runtime(), sort_keys=True).encode())
     for path in _source_files(script):
         digest.update(path.relative_to(PROJECT_ROOT).as_posix().encode())
         digest.update(path.read_bytes())
@@ -85,8 +103,23 @@ def _fmi2_headers() -> Path:
 
 
 def _shim_command(output: Path) -> list[str]:
-    return ["gcc", *SHIM_FLAGS, f"-I{_fmi2_headers()}", "-o", str(output), str(SHIM_SOURCE),
-            *SHIM_LIBRARIES]
+    runtime = python_runtime()  # C string literals: JSON's escaping suits file paths
+    defines = [f"-DAUVMS_LIBPYTHON={json.dumps(runtime['libpython'])}",
+               f"-DAUVMS_PYTHON_PROGRAM={json.dumps(runtime['program'])}"]
+    return ["gcc", *SHIM_FLAGS, *defines, f"-I{_fmi2_headers()}", "-o", str(output),
+            str(SHIM_SOURCE), *SHIM_LIBRARIES]
+
+
+def _runtime_note() -> str:
+    runtime = python_runtime()
+    return (f"This FMU embeds Python through pythonfmu and runs on the Python that built it:\n"
+            f"  interpreter (program name): {runtime['program']}\n"
+            f"  libpython:                  {runtime['libpython']}\n"
+            f"That interpreter must have the FMU's dependencies installed (numpy, pythonfmu; "
+            f"the project's pyproject.toml pins them). In a Python host the host's own "
+            f"interpreter is used instead and must have them. Other hosts need nothing in "
+            f"their environment: the FMU's binary loads libpython and names the interpreter "
+            f"itself.\n")
 
 
 def build_shim() -> Path:
@@ -131,6 +164,7 @@ def _install_shim(fmu: Path, shim: Path) -> None:
                     name = f"{BINARY_DIR}{identifier}{BACKEND_SUFFIX}"
                 target.writestr(_renamed(entry, name), source.read(entry))
             target.write(shim, binary)
+            target.writestr(RUNTIME_NOTE, _runtime_note())
     os.replace(partial, fmu)
 
 
@@ -148,7 +182,7 @@ def build_fmu(model_name: str) -> Path:
     target = fmu_path(model_name)
     target.unlink(missing_ok=True)
     command = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(FMU_DIR),
-               *[str(p) for p in BUNDLED_PACKAGES]]
+               *PYTHONFMU_OPTIONS, *[str(p) for p in BUNDLED_PACKAGES]]
     result = subprocess.run(command, capture_output=True, text=True,
                             env={"PYTHONPATH": str(PROJECT_ROOT / "fmus" / "common"),
                                  "PATH": "/usr/bin:/bin"})

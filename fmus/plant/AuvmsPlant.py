@@ -60,6 +60,16 @@ class AuvmsPlant(AuvmsSlave):
         self.model = self._model_from_parameters()
         self._publish()
 
+    def internal_state(self):
+        return None if self.model is None else self.model.snapshot()
+
+    def restore_internal_state(self, state):
+        model = None
+        if state is not None:
+            model = self._model_from_parameters()
+            model.restore(state)
+        self.model = model
+
     def step(self, current_time, step_size):
         v = self.values
         self.model.set_commands([v[f"thrust_cmd_{i}"] for i in range(1, 5)],

@@ -38,14 +38,24 @@ class TaskTrajectory(AuvmsSlave):
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.start_time = start_time
 
-    def exit_initialization_mode(self):
+    def _trajectory_from_parameters(self) -> Trajectory:
         try:
-            settings = TrajectorySettings(**{f.name: self.values[f.name]
-                                             for f in fields(TrajectorySettings)})
+            return Trajectory(TrajectorySettings(**{f.name: self.values[f.name]
+                                                    for f in fields(TrajectorySettings)}))
         except ParameterError as error:
             self.fail(str(error))
-        self.trajectory = Trajectory(settings)
+
+    def exit_initialization_mode(self):
+        self.trajectory = self._trajectory_from_parameters()
         self._publish(self.start_time)
+
+    def internal_state(self):
+        # The motion is a function of time and the parameters: only the start time evolves.
+        return {"start_time": self.start_time, "initialized": self.trajectory is not None}
+
+    def restore_internal_state(self, state):
+        self.start_time = float(state["start_time"])
+        self.trajectory = self._trajectory_from_parameters() if state["initialized"] else None
 
     def step(self, current_time, step_size):
         self._publish(current_time + step_size)

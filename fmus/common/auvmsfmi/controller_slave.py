@@ -64,15 +64,30 @@ class TaskControllerSlave(AuvmsSlave):
                          f.metadata["requirement"])
         self.controller = None
 
-    def exit_initialization_mode(self):
+    def _controller_from_parameters(self) -> TaskController:
         def pick(cls):
             return cls(**{f.name: self.values[f.name] for f in fields(cls)})
         try:
             machinery = TaskSpaceController(nominal_parameters(self.values),
                                             pick(TaskControlSettings))
-            self.controller = TaskController(self.law(pick(self.law.Settings)), machinery)
+            return TaskController(self.law(pick(self.law.Settings)), machinery)
         except ParameterError as error:
             self.fail(str(error))
+
+    def exit_initialization_mode(self):
+        self.controller = self._controller_from_parameters()
+
+    def internal_state(self):
+        if self.controller is None:
+            return None
+        return {name: value.tolist() for name, value in self.controller.get_state().items()}
+
+    def restore_internal_state(self, state):
+        controller = None
+        if state is not None:
+            controller = self._controller_from_parameters()
+            controller.set_state({name: np.array(value, float) for name, value in state.items()})
+        self.controller = controller
 
     def step(self, current_time, step_size):
         v = self.values

@@ -2,7 +2,8 @@
 
 It declares variables with units and descriptions, refuses invalid values at the moment the
 host sets them (fmi2Error plus a log message naming the variable and the value), turns model
-errors inside a step into fmi2Error with their message, and completes the modelDescription
+errors inside a step into fmi2Error with their message, saves and restores the complete
+state of an FMU (fmi2Get/SetFMUstate, serialized as JSON), and completes the modelDescription
 that pythonfmu writes (units, UnitDefinitions, ModelStructure/InitialUnknowns).
 
 How a refusal becomes fmi2Error: pythonfmu reports any Python exception as fmi2Fatal and
@@ -14,6 +15,7 @@ binary (fmus/common/native/auvms_fmi2_shim.c) strips the marker and returns fmi2
 from __future__ import annotations
 
 import functools
+import json
 import math
 from xml.etree.ElementTree import Element, SubElement
 
@@ -58,7 +60,11 @@ REFUSABLE_CALLS: dict[str, object] = {
     "setup_experiment": None, "enter_initialization_mode": None,
     "exit_initialization_mode": None, "do_step": True, "terminate": None,
     "set_real": None, "set_integer": None, "set_boolean": None, "set_string": None,
+    "_set_fmu_state": None,
 }
+
+# Tag of a saved FMU state: a state of another format or model is refused, not misread.
+STATE_FORMAT = "auvms-fmu-state-1"
 
 
 class InvalidValue(ValueError):
@@ -163,6 +169,60 @@ class AuvmsSlave(Fmi2Slave):
 
     def step(self, current_time: float, step_size: float) -> None:
         raise NotImplementedError
+
+    # -- FMU state ------------------------------------------------------------------------
+    def internal_state(self):
+        """The FMU's state beyond its variables (integrators, filters, generators, ...), as
+        plain JSON-able values (copies); None before exit_initialization_mode. Subclasses with
+        such state override this and restore_internal_state."""
+        return None
+
+    def restore_internal_state(self, state) -> None:
+        """Return to an internal_state(); self.values already hold the saved variables (so
+        the model can be rebuilt from its parameters). Raises AttributeError, KeyError,
+        TypeError or ValueError if the state does not fit."""
+
+    def _get_fmu_state(self) -> dict:
+        return {"format": STATE_FORMAT, "model": self.modelName, "values": dict(self.values),
+                "internal": self.internal_state()}
+
+    def _set_fmu_state(self, state) -> None:
+        problem = self._state_problem(state)
+        if problem:
+            self.fail(f"FMU state refused: {problem}")
+        current = dict(self.values)
+        self.values.update(state["values"])
+        try:
+            self.restore_internal_state(state["internal"])
+        except (AttributeError, KeyError, TypeError, ValueError) as error:
+            self.values.update(current)
+            self.fail(f"FMU state refused: its internal state does not fit ({error!r})")
+
+    def _state_problem(self, state) -> str:
+        """Why `state` cannot be this FMU's saved state ('' if it can)."""
+        if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+            reason = state.get("unreadable") if isinstance(state, dict) else None
+            return reason or f"not a state saved by this FMU (format {STATE_FORMAT})"
+        if state.get("model") != self.modelName:
+            return f"it was saved by {state.get('model')!r}, this is {self.modelName!r}"
+        values = state.get("values")
+        if not isinstance(values, dict) or set(values) != set(self.values):
+            return "its variables are not this FMU's"
+        return ""
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict) -> bytes:
+        return json.dumps(state).encode("utf-8")  # repr of floats: exact round trip
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> dict:
+        """The saved state in `data`. Bytes that are no state give a state that
+        fmi2SetFMUstate refuses with the reason: raising here would be fmi2Fatal and destroy
+        the instance (pythonfmu), and a static method cannot log."""
+        try:
+            return json.loads(data.decode("utf-8"))
+        except ValueError as error:  # UnicodeDecodeError and JSONDecodeError alike
+            return {"unreadable": f"the serialized FMU state is not readable ({error})"}
 
     # -- modelDescription completion -------------------------------------------------------
     def to_xml(self, model_options=dict()) -> Element:

@@ -240,3 +240,30 @@ class AuvmsPlantModel:
 
     def kinetic_energy(self) -> float:
         return self.dynamics.kinetic_energy(self.state[Q], self.state[QD], self.current)
+
+    # -- complete state (an FMU's saved state, a master's rollback) --------------------------
+    def snapshot(self) -> dict:
+        """Everything that evolves, as plain JSON-able values (copies): restore() on a model
+        with the same parameters continues bit-identically from here."""
+        return {"time": self.time, "state": self.state.tolist(),
+                "thrust_cmd": self.thrust_cmd.tolist(), "torque_cmd": self.torque_cmd.tolist(),
+                "noise_rng": self.noise.rng.bit_generator.state,
+                "noise_sample_index": self.noise.sample_index,
+                "noise_value": self.noise.value.tolist()}
+
+    def restore(self, snapshot: dict) -> None:
+        """Return to a snapshot(); ValueError (the model unchanged) if it does not fit."""
+        sizes = {"state": STATE_SIZE, "thrust_cmd": N_THRUSTERS, "torque_cmd": N_JOINTS,
+                 "noise_value": N_MEASURED}
+        arrays = {name: np.array(snapshot[name], float) for name in sizes}
+        for name, size in sizes.items():
+            if arrays[name].shape != (size,):
+                raise ValueError(f"plant snapshot: {name} must have {size} values, "
+                                 f"not shape {arrays[name].shape}")
+        rng = np.random.Generator(np.random.PCG64())
+        rng.bit_generator.state = snapshot["noise_rng"]
+        self.time = float(snapshot["time"])
+        self.state, self.thrust_cmd, self.torque_cmd = (arrays["state"], arrays["thrust_cmd"],
+                                                        arrays["torque_cmd"])
+        self.noise.rng, self.noise.value = rng, arrays["noise_value"]
+        self.noise.sample_index = int(snapshot["noise_sample_index"])

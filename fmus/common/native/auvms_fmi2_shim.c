@@ -18,6 +18,18 @@
  *    Messages with status fmi2Error or fmi2Fatal always reach the host: they explain a failed
  *    call (as the FMI Reference FMUs do).
  *
+ * 3. The FMU loads in any host, not only in a Python process. pythonfmu's binary leaves
+ *    Python's C symbols unresolved (PythonFMU #202) and lets the embedded interpreter find its
+ *    prefix through the host's PATH. Before opening the backend, a host without Python gets
+ *    the libpython of the build loaded with RTLD_GLOBAL (the backend and Python's extension
+ *    modules such as numpy's resolve against it), and an interpreter not yet initialized gets
+ *    the build's Python as program name, so that it finds that Python's standard library and
+ *    site-packages. In a Python host the interpreter is already running: nothing changes.
+ *
+ * 4. Bad FMU-state arguments (NULL pointers) get fmi2Error, not a crash in the backend, and
+ *    fmi2GetFMUstate on a previously returned state frees the old one (the backend would
+ *    leak it).
+ *
  * Only the Co-Simulation and common functions exist: the FMUs declare no Model Exchange.
  */
 #define _GNU_SOURCE
@@ -26,8 +38,15 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <wchar.h>
 
 #include "fmi2Functions.h"
+
+/* The Python runtime of the build (orchestration/build.py defines both): the libpython file
+ * and the interpreter whose site-packages hold the FMUs' dependencies (numpy, ...). */
+#if !defined(AUVMS_LIBPYTHON) || !defined(AUVMS_PYTHON_PROGRAM)
+#error "compile with -DAUVMS_LIBPYTHON=\"<path of libpython3.x.so>\" -DAUVMS_PYTHON_PROGRAM=\"<python>\""
+#endif
 
 /* Prefix of a refusal message; must equal REFUSAL_MARKER in fmus/common/auvmsfmi/slave.py. */
 #define REFUSAL_MARKER "[auvms-refused] "
@@ -127,21 +146,89 @@ static int backend_path(char *path, size_t size, char *error, size_t error_size)
     return 0;
 }
 
+typedef int PyIsInitializedFunction(void);
+typedef wchar_t *PyDecodeLocaleFunction(const char *text, size_t *size);
+typedef void PySetProgramNameFunction(const wchar_t *name);
+
+/* Makes libpython's symbols global in the process unless they are already (a Python host, a
+ * preloaded libpython, or another of our FMUs did it); 0 on success. The build's file comes
+ * first, so that the interpreter matches the standard library the program name leads to. */
+static int provide_libpython(char *error, size_t error_size)
+{
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL)
+        return 0;
+    if (dlopen(AUVMS_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL) != NULL)
+        return 0;
+    const char *reason = dlerror();
+    const char *soname = strrchr(AUVMS_LIBPYTHON, '/');
+    soname = soname != NULL ? soname + 1 : AUVMS_LIBPYTHON;
+    if (dlopen(soname, RTLD_NOW | RTLD_GLOBAL) != NULL)
+        return 0;
+    snprintf(error, error_size, "the FMU needs the Python runtime %s (a Python 3 built with "
+             "--enable-shared, with the FMU's dependencies such as numpy installed for %s): "
+             "%s", AUVMS_LIBPYTHON, AUVMS_PYTHON_PROGRAM, reason);
+    return -1;
+}
+
+/* Before pythonfmu initializes the interpreter, names the build's Python as its program, so
+ * that the interpreter's prefix (standard library, site-packages) does not depend on the
+ * host's PATH. Returns 0 on success. */
+static int name_python_program(char *error, size_t error_size)
+{
+    PyIsInitializedFunction *is_initialized =
+        (PyIsInitializedFunction *)dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    PyDecodeLocaleFunction *decode = (PyDecodeLocaleFunction *)dlsym(RTLD_DEFAULT,
+                                                                     "Py_DecodeLocale");
+    PySetProgramNameFunction *set_program_name =
+        (PySetProgramNameFunction *)dlsym(RTLD_DEFAULT, "Py_SetProgramName");
+    if (is_initialized == NULL || decode == NULL || set_program_name == NULL) {
+        snprintf(error, error_size, "the Python runtime in this process lacks "
+                 "Py_IsInitialized, Py_DecodeLocale or Py_SetProgramName");
+        return -1;
+    }
+    if (is_initialized())
+        return 0;
+    /* Python keeps the pointer until it is initialized: the decoded name is never freed. */
+    static wchar_t *program_name;
+    if (program_name == NULL)
+        program_name = decode(AUVMS_PYTHON_PROGRAM, NULL);
+    if (program_name == NULL) {
+        snprintf(error, error_size, "cannot decode the Python program name %s",
+                 AUVMS_PYTHON_PROGRAM);
+        return -1;
+    }
+    set_program_name(program_name);
+    return 0;
+}
+
+typedef void FinalizeFunction(void);
+static FinalizeFunction *backend_finalize;
+
+static void finalize_backend_at_exit(void) { backend_finalize(); }
+
+/* pythonfmu's binary releases its interpreter keeper (a static shared_ptr) twice at process
+ * exit: its static destructor runs first, then its ELF destructor finalizePythonInterpreter
+ * assigns to the destroyed pointer and frees the keeper again, which corrupts the heap and
+ * aborts a C host at exit. Calling finalizePythonInterpreter from an atexit handler
+ * registered after the backend was opened (so it runs before the backend's static
+ * destructor) releases the keeper once, while it is alive; the two later calls find it
+ * empty. */
+static void release_python_at_exit(void *handle)
+{
+    backend_finalize = (FinalizeFunction *)dlsym(handle, "finalizePythonInterpreter");
+    if (backend_finalize != NULL)
+        atexit(finalize_backend_at_exit);
+}
+
 /* Opens the backend at `path` and resolves its functions into `loaded`; 0 on success. */
 static int open_backend(const char *path, Backend *loaded, char *error, size_t error_size)
 {
-    /* Issue 5 (non-Python hosts) belongs here, before the backend is opened: promote
-     * libpython to RTLD_GLOBAL and set the interpreter's program name. */
+    if (provide_libpython(error, error_size) != 0 || name_python_program(error, error_size) != 0)
+        return -1;
     void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (handle == NULL) {
-        const char *reason = dlerror();
-        int python_missing = strstr(reason, "undefined symbol: _Py") != NULL
-                             || strstr(reason, "undefined symbol: Py") != NULL;
-        snprintf(error, error_size, "cannot load the FMU's pythonfmu binary %s: %s%s", path,
-                 reason,
-                 python_missing ? " (the host process must provide the Python runtime: load "
-                                  "the FMU from Python, or preload libpython3.11)"
-                                : "");
+        snprintf(error, error_size, "cannot load the FMU's pythonfmu binary %s: %s", path,
+                 dlerror());
         return -1;
     }
 #define RESOLVE(name)                                                                      \
@@ -153,6 +240,7 @@ static int open_backend(const char *path, Backend *loaded, char *error, size_t e
     }
     BACKEND_FUNCTIONS(RESOLVE)
 #undef RESOLVE
+    release_python_at_exit(handle);
     return 0;
 }
 
@@ -214,10 +302,20 @@ static fmi2Status outcome(Instance *inst, fmi2Status status)
 /* Body of a forwarding function: `function` on the backend with the component and the rest
  * of the arguments. A NULL component is a host error; a broken instance stays fatal. */
 #define FORWARD(function, c, ...)                                                          \
-    Instance *inst = usable(c, #function);                                                 \
-    if (inst == NULL)                                                                      \
-        return c == NULL ? fmi2Error : fmi2Fatal;                                          \
-    return outcome(inst, backend.function(inst->real, ##__VA_ARGS__))
+    do {                                                                                   \
+        fmi2Status forwarded;                                                              \
+        CALL_BACKEND(forwarded, function, c, ##__VA_ARGS__);                               \
+        return forwarded;                                                                  \
+    } while (0)
+
+/* FORWARD's call without the return: `status` receives the host's view of the result. */
+#define CALL_BACKEND(status, function, c, ...)                                             \
+    do {                                                                                   \
+        Instance *callee = usable(c, #function);                                           \
+        status = callee == NULL ? (c == NULL ? fmi2Error : fmi2Fatal)                      \
+                                : outcome(callee, backend.function(callee->real,           \
+                                                                   ##__VA_ARGS__));        \
+    } while (0)
 
 /* ---- FMI 2.0 common functions -------------------------------------------------------- */
 
@@ -374,35 +472,72 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     FORWARD(fmi2SetString, c, vr, nvr, value);
 }
 
+/* fmi2Error with `text` logged if `missing` (a NULL argument the backend would dereference). */
+static int refuse_null(fmi2Component c, int missing, const char *text)
+{
+    if (missing && c != NULL)
+        host_log(c, ((Instance *)c)->name, fmi2Error, "logStatusError", text);
+    return missing;
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    FORWARD(fmi2GetFMUstate, c, FMUstate);
+    if (refuse_null(c, FMUstate == NULL, "fmi2GetFMUstate: FMUstate is NULL"))
+        return fmi2Error;
+    /* A previous state passed in is replaced by the new one: free it, or it would leak. */
+    fmi2FMUstate previous = *FMUstate, fresh = NULL;
+    fmi2Status status;
+    CALL_BACKEND(status, fmi2GetFMUstate, c, &fresh);
+    if (status > fmi2Warning)
+        return status;
+    *FMUstate = fresh;
+    if (previous != NULL)
+        CALL_BACKEND(status, fmi2FreeFMUstate, c, &previous);
+    return status;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
+    if (refuse_null(c, FMUstate == NULL, "fmi2SetFMUstate: FMUstate is NULL"))
+        return fmi2Error;
     FORWARD(fmi2SetFMUstate, c, FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    FORWARD(fmi2FreeFMUstate, c, FMUstate);
+    if (refuse_null(c, FMUstate == NULL, "fmi2FreeFMUstate: FMUstate is NULL"))
+        return fmi2Error;
+    if (*FMUstate == NULL)
+        return fmi2OK; /* FMI 2.0: freeing a NULL state is ignored */
+    fmi2Status status;
+    CALL_BACKEND(status, fmi2FreeFMUstate, c, FMUstate);
+    *FMUstate = NULL; /* FMI 2.0: the function returns a null pointer in FMUstate */
+    return status;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
+    if (refuse_null(c, FMUstate == NULL || size == NULL,
+                    "fmi2SerializedFMUstateSize: FMUstate or size is NULL"))
+        return fmi2Error;
     FORWARD(fmi2SerializedFMUstateSize, c, FMUstate, size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
                                  fmi2Byte serializedState[], size_t size)
 {
+    if (refuse_null(c, FMUstate == NULL || serializedState == NULL,
+                    "fmi2SerializeFMUstate: FMUstate or serializedState is NULL"))
+        return fmi2Error;
     FORWARD(fmi2SerializeFMUstate, c, FMUstate, serializedState, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
                                    size_t size, fmi2FMUstate *FMUstate)
 {
+    if (refuse_null(c, FMUstate == NULL || (serializedState == NULL && size > 0),
+                    "fmi2DeSerializeFMUstate: serializedState or FMUstate is NULL"))
+        return fmi2Error;
     FORWARD(fmi2DeSerializeFMUstate, c, serializedState, size, FMUstate);
 }
 
