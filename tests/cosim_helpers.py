@@ -29,6 +29,14 @@ TRAJECTORY_OUTPUTS = ("xd", "yd", "vxd", "vyd", "axd", "ayd")
 ACTUATOR_COMMANDS = ("thrust_cmd_1", "thrust_cmd_2", "thrust_cmd_3", "thrust_cmd_4",
                      "tau_cmd_1", "tau_cmd_2")
 
+# Plant inputs that turn, drive and bend the arm, with sensor noise on (its generator too).
+PLANT_STARTS = {"thrust_cmd_1": 6.0, "thrust_cmd_2": 2.0, "thrust_cmd_3": 1.5,
+                "tau_cmd_1": 0.4, "tau_cmd_2": -0.2, "noise_enabled": True,
+                "noise_pos_std": 0.01, "noise_ang_std": 0.005, "noise_seed": 7}
+# Controller inputs: the plant's initial measured state, the desired point 0.11 m away.
+CONTROLLER_STARTS = {"x_m": 1.5669872981077808, "y_m": -0.15, "q1_m": 0.5235987755982988,
+                     "q2_m": 1.0471975511965976, "xd": 2.6, "yd": 0.45, "vxd": 0.01}
+
 
 @dataclass
 class Instance:

@@ -61,11 +61,16 @@ def extracted(fmu: Path) -> Path:
 class RecordedFmu:
     """One co-simulation instance of `fmu` whose log messages land in self.messages.
 
-    `unzip_directory` overrides where the FMU is unpacked (e.g. a damaged copy)."""
+    `unzip_directory` overrides where the FMU is unpacked (e.g. a damaged copy). Instances
+    alive at the same time need distinct names: FMPy's logger proxy calls only the logger
+    registered last in the process, which routes each message by its instance name."""
+
+    _alive: dict[str, "RecordedFmu"] = {}
 
     def __init__(self, fmu: Path, instance_name: str = "instance", logging_on: bool = False,
                  unzip_directory: Path | None = None):
         self.messages: list[LogMessage] = []
+        self.instance_name = instance_name
         directory = unzip_directory or extracted(fmu)
         description = read_model_description(str(directory))
         self.variables = {v.name: v for v in description.modelVariables}
@@ -82,11 +87,12 @@ class RecordedFmu:
         except Exception:
             self.fmu.freeLibrary()
             raise InstantiationFailed(fmu, self.messages) from None
+        self._alive[instance_name] = self
 
     def _record(self, environment, instance, status, category, message):
-        self.messages.append(LogMessage(instance.decode(), status,
-                                        category.decode() if category else None,
-                                        message.decode()))
+        name = instance.decode()
+        self._alive.get(name, self).messages.append(
+            LogMessage(name, status, category.decode() if category else None, message.decode()))
 
     def errors(self) -> list[LogMessage]:
         return [m for m in self.messages if m.status >= STATUS_ERROR]
@@ -113,6 +119,7 @@ class RecordedFmu:
                 for n in names]
 
     def close(self) -> None:
+        self._alive.pop(self.instance_name, None)
         self.fmu.freeInstance()  # also unloads the library
 
     def __enter__(self) -> "RecordedFmu":

@@ -27,8 +27,8 @@
  *    site-packages. In a Python host the interpreter is already running: nothing changes.
  *
  * 4. Bad FMU-state arguments (NULL pointers) get fmi2Error, not a crash in the backend, and
- *    fmi2GetFMUstate on a previously returned state frees the old one (the backend would
- *    leak it).
+ *    a previous state passed to fmi2GetFMUstate or fmi2DeSerializeFMUstate for re-use is
+ *    freed (the backend would leak it).
  *
  * Only the Co-Simulation and common functions exist: the FMUs declare no Model Exchange.
  */
@@ -480,20 +480,29 @@ static int refuse_null(fmi2Component c, int missing, const char *text)
     return missing;
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+/* After the backend made `fresh` (with `status`): stores it in *FMUstate and frees the state
+ * the host passed in there, if any. FMI 2.0 lets a host pass a previous state for re-use;
+ * the backend would overwrite the pointer and leak that state. */
+static fmi2Status replace_state(fmi2Component c, fmi2Status status, fmi2FMUstate *FMUstate,
+                                fmi2FMUstate fresh)
 {
-    if (refuse_null(c, FMUstate == NULL, "fmi2GetFMUstate: FMUstate is NULL"))
-        return fmi2Error;
-    /* A previous state passed in is replaced by the new one: free it, or it would leak. */
-    fmi2FMUstate previous = *FMUstate, fresh = NULL;
-    fmi2Status status;
-    CALL_BACKEND(status, fmi2GetFMUstate, c, &fresh);
     if (status > fmi2Warning)
         return status;
+    fmi2FMUstate previous = *FMUstate;
     *FMUstate = fresh;
     if (previous != NULL)
         CALL_BACKEND(status, fmi2FreeFMUstate, c, &previous);
     return status;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    if (refuse_null(c, FMUstate == NULL, "fmi2GetFMUstate: FMUstate is NULL"))
+        return fmi2Error;
+    fmi2FMUstate fresh = NULL;
+    fmi2Status status;
+    CALL_BACKEND(status, fmi2GetFMUstate, c, &fresh);
+    return replace_state(c, status, FMUstate, fresh);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
@@ -538,7 +547,10 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (refuse_null(c, FMUstate == NULL || (serializedState == NULL && size > 0),
                     "fmi2DeSerializeFMUstate: serializedState or FMUstate is NULL"))
         return fmi2Error;
-    FORWARD(fmi2DeSerializeFMUstate, c, serializedState, size, FMUstate);
+    fmi2FMUstate fresh = NULL;
+    fmi2Status status;
+    CALL_BACKEND(status, fmi2DeSerializeFMUstate, c, serializedState, size, &fresh);
+    return replace_state(c, status, FMUstate, fresh);
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
