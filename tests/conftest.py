@@ -1,9 +1,10 @@
-"""Shared test fixtures: the built plant FMU (rebuilt first if its sources changed) and the
-`slow` marker."""
+"""Shared test fixtures: the built plant FMU (rebuilt first if its sources changed), the
+tests' C host (tests/native/fmi2_host.c, compiled once per session) and the `slow` marker."""
 from pathlib import Path
 
 import pytest
 
+from cosim_helpers import compile_host
 from orchestration.build import build_fmu, fmu_path, is_stale
 
 
@@ -19,3 +20,8 @@ def plant_fmu() -> Path:
     if is_stale("AuvmsPlant"):
         build_fmu("AuvmsPlant")
     return fmu_path("AuvmsPlant")
+
+
+@pytest.fixture(scope="session")
+def c_host(tmp_path_factory) -> Path:
+    return compile_host(tmp_path_factory.mktemp("c-host"))

@@ -37,7 +37,6 @@ PLANT_STARTS = {"thrust_cmd_1": 6.0, "thrust_cmd_2": 2.0, "thrust_cmd_3": 1.5,
 CONTROLLER_STARTS = {"x_m": 1.5669872981077808, "y_m": -0.15, "q1_m": 0.5235987755982988,
                      "q2_m": 1.0471975511965976, "xd": 2.6, "yd": 0.45, "vxd": 0.01}
 
-
 @dataclass
 class Instance:
     name: str
@@ -149,6 +148,34 @@ def run_c_host(host: Path, simulation: CoSimulation, directory: Path,
     step_us = float(timing.pop("step"))
     return Results({name: table[name] for name in table.dtype.names},
                    {name: float(value) for name, value in timing.items()}, step_us)
+
+
+# -- one FMU driven through FMPy --------------------------------------------------------
+H = 0.01  # s, the communication step of the driven runs
+TEN_SECONDS = 1000  # steps
+# Parameters that differ from the defaults, so that a fresh instance must take them from a
+# saved state (the plant's noise, with its generator, among them).
+NON_DEFAULT_PARAMETERS = {
+    "AuvmsPlant": {k: v for k, v in PLANT_STARTS.items() if "cmd" not in k},
+    "TaskTrajectory": {"profile": 2}, "RsiflcController": {"Gamma": 3.0},
+    "CflcController": {"Kc": 6.0}, "SmcController": {"Ks1": 2.5}, "PidController": {"KI": 4.0}}
+BASE_INPUTS = {**{k: v for k, v in PLANT_STARTS.items() if "cmd" in k}, **CONTROLLER_STARTS}
+
+
+def driven_run(fmu: RecordedFmu, first_step: int, steps: int = TEN_SECONDS) -> np.ndarray:
+    """Step an initialized instance from step `first_step` on, every input a slow wave around
+    its base value (so that the history matters); returns every output after each step."""
+    inputs = [v for v in fmu.variables.values() if v.causality == "input"]
+    input_references = [v.valueReference for v in inputs]
+    base = np.array([BASE_INPUTS.get(v.name, 0.0) for v in inputs])
+    phase = np.arange(len(inputs))
+    outputs = [v.valueReference for v in fmu.variables.values() if v.causality == "output"]
+    rows = []
+    for k in range(first_step, first_step + steps):
+        fmu.fmu.setReal(input_references, list(base + 0.05 * np.sin(0.7 * k * H + phase)))
+        fmu.fmu.doStep(k * H, H)
+        rows.append(fmu.fmu.getReal(outputs))
+    return np.array(rows)
 
 
 # -- the same loop through FMPy ---------------------------------------------------------

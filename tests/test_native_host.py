@@ -8,15 +8,10 @@ import pytest
 from fmpy import read_model_description
 
 from cosim_helpers import CONTROLLER_STARTS, PLANT_STARTS, CoSimulation, Instance, \
-    closed_loop, compile_host, run_c_host, run_fmpy
+    closed_loop, run_c_host, run_fmpy
 from orchestration.build import FMU_SOURCES, RUNTIME_NOTE, fmu_path, python_runtime
 
 CONTROLLERS = ("RsiflcController", "CflcController", "SmcController", "PidController")
-@pytest.fixture(scope="module")
-def c_host(tmp_path_factory):
-    return compile_host(tmp_path_factory.mktemp("c-host"))
-
-
 def assert_same_results(c_results, fmpy_results, tolerance):
     assert c_results.columns.keys() == fmpy_results.columns.keys()
     for name, values in fmpy_results.columns.items():
