@@ -146,9 +146,23 @@ static int backend_path(char *path, size_t size, char *error, size_t error_size)
     return 0;
 }
 
-typedef int PyIsInitializedFunction(void);
-typedef wchar_t *PyDecodeLocaleFunction(const char *text, size_t *size);
-typedef void PySetProgramNameFunction(const wchar_t *name);
+/* The few functions of Python's C API the shim calls, resolved in the process at run time:
+ * the shim does not link libpython (a Python host must keep its own). */
+#define PYTHON_FUNCTIONS(X)                                                                \
+    X(int, Py_IsInitialized, (void))                                                       \
+    X(wchar_t *, Py_DecodeLocale, (const char *text, size_t *size))                        \
+    X(void, Py_SetProgramName, (const wchar_t *name))                                      \
+    X(void *, PyGILState_GetThisThreadState, (void))                                       \
+    X(int, PyGILState_Ensure, (void))                                                      \
+    X(void *, PyEval_SaveThread, (void))
+
+typedef struct {
+#define DECLARE_PYTHON_POINTER(result, name, parameters) result(*name) parameters;
+    PYTHON_FUNCTIONS(DECLARE_PYTHON_POINTER)
+#undef DECLARE_PYTHON_POINTER
+} Python;
+
+static Python python;
 
 /* Makes libpython's symbols global in the process unless they are already (a Python host, a
  * preloaded libpython, or another of our FMUs did it); 0 on success. The build's file comes
@@ -170,35 +184,55 @@ static int provide_libpython(char *error, size_t error_size)
     return -1;
 }
 
+/* Resolves `python` in the process (libpython is global by now); 0 on success. */
+static int resolve_python(char *error, size_t error_size)
+{
+#define RESOLVE_PYTHON(result, name, parameters)                                           \
+    *(void **)&python.name = dlsym(RTLD_DEFAULT, #name);                                   \
+    if (python.name == NULL) {                                                             \
+        snprintf(error, error_size, "the Python runtime in this process lacks %s", #name); \
+        return -1;                                                                         \
+    }
+    PYTHON_FUNCTIONS(RESOLVE_PYTHON)
+#undef RESOLVE_PYTHON
+    return 0;
+}
+
 /* Before pythonfmu initializes the interpreter, names the build's Python as its program, so
  * that the interpreter's prefix (standard library, site-packages) does not depend on the
  * host's PATH. Returns 0 on success. */
 static int name_python_program(char *error, size_t error_size)
 {
-    PyIsInitializedFunction *is_initialized =
-        (PyIsInitializedFunction *)dlsym(RTLD_DEFAULT, "Py_IsInitialized");
-    PyDecodeLocaleFunction *decode = (PyDecodeLocaleFunction *)dlsym(RTLD_DEFAULT,
-                                                                     "Py_DecodeLocale");
-    PySetProgramNameFunction *set_program_name =
-        (PySetProgramNameFunction *)dlsym(RTLD_DEFAULT, "Py_SetProgramName");
-    if (is_initialized == NULL || decode == NULL || set_program_name == NULL) {
-        snprintf(error, error_size, "the Python runtime in this process lacks "
-                 "Py_IsInitialized, Py_DecodeLocale or Py_SetProgramName");
-        return -1;
-    }
-    if (is_initialized())
+    if (python.Py_IsInitialized())
         return 0;
     /* Python keeps the pointer until it is initialized: the decoded name is never freed. */
     static wchar_t *program_name;
     if (program_name == NULL)
-        program_name = decode(AUVMS_PYTHON_PROGRAM, NULL);
+        program_name = python.Py_DecodeLocale(AUVMS_PYTHON_PROGRAM, NULL);
     if (program_name == NULL) {
         snprintf(error, error_size, "cannot decode the Python program name %s",
                  AUVMS_PYTHON_PROGRAM);
         return -1;
     }
-    set_program_name(program_name);
+    python.Py_SetProgramName(program_name);
     return 0;
+}
+
+/* pythonfmu wraps every call in PyGILState_Ensure / PyGILState_Release. On a thread that has
+ * no Python thread state (every thread of a C host, libcosim's workers) that pair creates and
+ * destroys one per call, which costs more than many of the calls themselves. Once per thread,
+ * after the interpreter runs, the shim gives the thread a state that outlives the calls: it
+ * takes one with PyGILState_Ensure and releases the GIL without releasing the state. */
+static void keep_python_thread_state(void)
+{
+    static __thread int kept;
+    if (kept || !python.Py_IsInitialized())
+        return;
+    kept = 1;
+    if (python.PyGILState_GetThisThreadState() == NULL) {
+        python.PyGILState_Ensure();
+        python.PyEval_SaveThread();
+    }
 }
 
 typedef void FinalizeFunction(void);
@@ -223,7 +257,8 @@ static void release_python_at_exit(void *handle)
 /* Opens the backend at `path` and resolves its functions into `loaded`; 0 on success. */
 static int open_backend(const char *path, Backend *loaded, char *error, size_t error_size)
 {
-    if (provide_libpython(error, error_size) != 0 || name_python_program(error, error_size) != 0)
+    if (provide_libpython(error, error_size) != 0 || resolve_python(error, error_size) != 0
+        || name_python_program(error, error_size) != 0)
         return -1;
     void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (handle == NULL) {
@@ -285,6 +320,7 @@ static Instance *usable(fmi2Component c, const char *function)
         return NULL;
     }
     inst->refused = 0;
+    keep_python_thread_state();
     return inst;
 }
 
