@@ -115,11 +115,11 @@ def _runtime_note() -> str:
     return (f"This FMU embeds Python through pythonfmu and runs on the Python that built it:\n"
             f"  interpreter (program name): {runtime['program']}\n"
             f"  libpython:                  {runtime['libpython']}\n"
-            f"That interpreter must have the FMU's dependencies installed (numpy, pythonfmu; "
-            f"the project's pyproject.toml pins them). In a Python host the host's own "
-            f"interpreter is used instead and must have them. Other hosts need nothing in "
-            f"their environment: the FMU's binary loads libpython and names the interpreter "
-            f"itself.\n")
+            f"That interpreter must have numpy installed (the version pyproject.toml pins; "
+            f"pythonfmu and the model code are bundled in resources/). In a Python host the "
+            f"host's own interpreter is used instead and must have numpy. Other hosts need "
+            f"nothing in their environment: the FMU's binary loads libpython and names the "
+            f"interpreter itself.\n")
 
 
 def build_shim() -> Path:
