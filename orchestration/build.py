@@ -102,8 +102,8 @@ def _fmi2_headers() -> Path:
     return Path(spec.submodule_search_locations[0]) / "c-code"
 
 
-def _shim_command(output: Path) -> list[str]:
-    runtime = python_runtime()  # C string literals: JSON's escaping suits file paths
+def _shim_command(output: Path, runtime: dict[str, str]) -> list[str]:
+    # C string literals: JSON's escaping suits file paths.
     defines = [f"-DAUVMS_LIBPYTHON={json.dumps(runtime['libpython'])}",
                f"-DAUVMS_PYTHON_PROGRAM={json.dumps(runtime['program'])}"]
     return ["gcc", *SHIM_FLAGS, *defines, f"-I{_fmi2_headers()}", "-o", str(output),
@@ -122,23 +122,28 @@ def _runtime_note() -> str:
             f"interpreter itself.\n")
 
 
-def build_shim() -> Path:
-    """Compile the shim into build/native/ unless its source and command are unchanged."""
-    stamp = SHIM_BINARY.with_name(SHIM_BINARY.name + ".sha256")
-    digest = hashlib.sha256(SHIM_SOURCE.read_bytes()
-                            + " ".join(_shim_command(SHIM_BINARY)).encode()).hexdigest()
-    if SHIM_BINARY.exists() and stamp.exists() and stamp.read_text() == digest:
-        return SHIM_BINARY
-    NATIVE_DIR.mkdir(parents=True, exist_ok=True)
-    partial = SHIM_BINARY.with_name(f"{SHIM_BINARY.name}.{os.getpid()}.partial")
+def compile_shim(output: Path, runtime: dict[str, str]) -> None:
+    """Compile the shim into `output` for the Python `runtime` (as python_runtime())."""
     try:
-        result = subprocess.run(_shim_command(partial), capture_output=True, text=True)
+        result = subprocess.run(_shim_command(output, runtime), capture_output=True, text=True)
     except FileNotFoundError:
         raise RuntimeError("compiling the FMI shim needs gcc, which is not on PATH: install "
                            "gcc (Debian: apt-get install gcc)") from None
     if result.returncode != 0:
-        partial.unlink(missing_ok=True)
+        output.unlink(missing_ok=True)
         raise RuntimeError(f"compiling {SHIM_SOURCE} failed:\n{result.stdout}{result.stderr}")
+
+
+def build_shim() -> Path:
+    """Compile the shim into build/native/ unless its source and command are unchanged."""
+    stamp = SHIM_BINARY.with_name(SHIM_BINARY.name + ".sha256")
+    command = _shim_command(SHIM_BINARY, python_runtime())
+    digest = hashlib.sha256(SHIM_SOURCE.read_bytes() + " ".join(command).encode()).hexdigest()
+    if SHIM_BINARY.exists() and stamp.exists() and stamp.read_text() == digest:
+        return SHIM_BINARY
+    NATIVE_DIR.mkdir(parents=True, exist_ok=True)
+    partial = SHIM_BINARY.with_name(f"{SHIM_BINARY.name}.{os.getpid()}.partial")
+    compile_shim(partial, python_runtime())
     os.replace(partial, SHIM_BINARY)  # atomic: concurrent builds never see half a library
     stamp.write_text(digest)
     return SHIM_BINARY

@@ -42,10 +42,11 @@ class Instance:
     name: str
     model: str  # the FMU's model name, e.g. "AuvmsPlant"
     starts: dict = field(default_factory=dict)  # variable name -> start value
+    unzipped: Path | None = None  # another unpacked copy of the FMU (e.g. a modified one)
 
     @property
     def directory(self) -> Path:
-        return extracted(fmu_path(self.model))
+        return self.unzipped or extracted(fmu_path(self.model))
 
 
 @dataclass

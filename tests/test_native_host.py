@@ -1,6 +1,8 @@
 """The FMUs in a pure-C FMI 2.0 host started with `env -i` and a bare PATH (no Python in the
-host, no LD_PRELOAD): each FMU and the closed loop run there and give FMPy's results; refused
-input is an fmi2Error with its message, not a crashed host."""
+host, no LD_PRELOAD): each FMU and the closed loop run there and give FMPy's results; a
+refused input, and an FMU built for a Python this machine lacks, are errors with their
+message, not a crashed host. Also the compliance checks fmpy validate does not make."""
+import shutil
 import zipfile
 
 import numpy as np
@@ -9,7 +11,9 @@ from fmpy import read_model_description
 
 from cosim_helpers import CONTROLLER_STARTS, PLANT_STARTS, CoSimulation, Instance, \
     closed_loop, run_c_host, run_fmpy
-from orchestration.build import FMU_SOURCES, RUNTIME_NOTE, fmu_path, python_runtime
+from fmu_helpers import extracted
+from orchestration.build import FMU_SOURCES, RUNTIME_NOTE, compile_shim, fmu_path, \
+    python_runtime
 
 CONTROLLERS = ("RsiflcController", "CflcController", "SmcController", "PidController")
 def assert_same_results(c_results, fmpy_results, tolerance):
@@ -67,6 +71,21 @@ def test_refused_parameter_in_the_c_host_is_an_error_with_its_message(c_host, tm
     assert process.returncode == 1  # the host's own exit after fmi2Error, not a crash
     assert "m_v = -1.0 refused" in process.stderr
     assert "fmi2SetReal of fmu returned status 3" in process.stderr
+
+
+@pytest.mark.parametrize("missing", ["program", "libpython"])
+def test_fmu_built_for_a_python_this_machine_lacks_is_an_error_not_a_crash(c_host, tmp_path,
+                                                                            missing):
+    copy = tmp_path / "AuvmsPlant"
+    shutil.copytree(extracted(fmu_path("AuvmsPlant")), copy)
+    compile_shim(copy / "binaries" / "linux64" / "AuvmsPlant.so",
+                 {**python_runtime(), missing: f"/nonexistent/{missing}"})
+    simulation = CoSimulation([Instance("fmu", "AuvmsPlant", unzipped=copy)], steps=1)
+    process = run_c_host(c_host, simulation, tmp_path, check=False)
+    assert process.returncode == 1  # the host's own exit, not Python's abort
+    assert f"/nonexistent/{missing}" in process.stderr
+    assert "rebuild the FMUs on this machine" in process.stderr
+    assert "fmi2Instantiate of fmu" in process.stderr
 
 
 # -- compliance (fmpy validate itself: each FMU's own test module) ------------------------

@@ -38,6 +38,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include <wchar.h>
 
 #include "fmi2Functions.h"
@@ -165,22 +166,18 @@ typedef struct {
 static Python python;
 
 /* Makes libpython's symbols global in the process unless they are already (a Python host, a
- * preloaded libpython, or another of our FMUs did it); 0 on success. The build's file comes
- * first, so that the interpreter matches the standard library the program name leads to. */
+ * preloaded libpython, or another of our FMUs did it); 0 on success. Only the build's file
+ * will do: another libpython (the system's, of another patch release) would not match the
+ * standard library that the program name leads to. */
 static int provide_libpython(char *error, size_t error_size)
 {
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL)
         return 0;
     if (dlopen(AUVMS_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL) != NULL)
         return 0;
-    const char *reason = dlerror();
-    const char *soname = strrchr(AUVMS_LIBPYTHON, '/');
-    soname = soname != NULL ? soname + 1 : AUVMS_LIBPYTHON;
-    if (dlopen(soname, RTLD_NOW | RTLD_GLOBAL) != NULL)
-        return 0;
-    snprintf(error, error_size, "the FMU needs the Python runtime %s (a Python 3 built with "
-             "--enable-shared, with the FMU's dependencies such as numpy installed for %s): "
-             "%s", AUVMS_LIBPYTHON, AUVMS_PYTHON_PROGRAM, reason);
+    snprintf(error, error_size, "the FMU runs on the Python that built it, whose libpython "
+             "cannot be loaded: %s (documentation/python-runtime.txt in the FMU; rebuild the "
+             "FMUs on this machine)", dlerror());
     return -1;
 }
 
@@ -205,6 +202,13 @@ static int name_python_program(char *error, size_t error_size)
 {
     if (python.Py_IsInitialized())
         return 0;
+    /* Python aborts the process if it finds no standard library: refuse instead. */
+    if (access(AUVMS_PYTHON_PROGRAM, X_OK) != 0) {
+        snprintf(error, error_size, "the FMU runs on the Python that built it, %s, which is "
+                 "not on this machine (documentation/python-runtime.txt in the FMU; rebuild "
+                 "the FMUs on this machine)", AUVMS_PYTHON_PROGRAM);
+        return -1;
+    }
     /* Python keeps the pointer until it is initialized: the decoded name is never freed. */
     static wchar_t *program_name;
     if (program_name == NULL)
