@@ -2,6 +2,7 @@
 rollback repeats the run bit for bit, a serialized state continues identically in a fresh
 instance, and states that do not fit are refused with fmi2Error and a message."""
 import json
+from ctypes import create_string_buffer
 
 import numpy as np
 import pytest
@@ -88,7 +89,15 @@ def test_unreadable_and_foreign_states_are_refused_with_a_message():
             plant.fmu.freeFMUstate(state)
 
 
-def test_null_state_is_an_error_not_a_crash():
+def test_null_state_and_short_buffer_are_errors_not_crashes():
     with RecordedFmu(fmu_path("TaskTrajectory")) as trajectory:
         trajectory.initialize()
         assert "FMUstate is NULL" in refused_state_message(trajectory, fmi2FMUstate())
+        state = trajectory.fmu.getFMUstate()
+        size = len(trajectory.fmu.serializeFMUstate(state))
+        short = create_string_buffer(size - 1)
+        with pytest.raises(FMICallException):
+            trajectory.fmu.fmi2SerializeFMUstate(trajectory.fmu.component, state, short,
+                                                 size - 1)
+        assert "buffer is smaller" in trajectory.errors()[-1].text
+        trajectory.fmu.freeFMUstate(state)

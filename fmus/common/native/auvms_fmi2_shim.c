@@ -26,9 +26,14 @@
  *    the build's Python as program name, so that it finds that Python's standard library and
  *    site-packages. In a Python host the interpreter is already running: nothing changes.
  *
- * 4. Bad FMU-state arguments (NULL pointers) get fmi2Error, not a crash in the backend, and
- *    a previous state passed to fmi2GetFMUstate or fmi2DeSerializeFMUstate for re-use is
- *    freed (the backend would leak it).
+ *    Two more defects of pythonfmu's binary matter to such hosts and are mended here: it
+ *    creates and destroys a Python thread state per call from a thread Python does not know
+ *    (keep_python_thread_state), and it releases its interpreter twice at process exit
+ *    (release_python_at_exit).
+ *
+ * 4. Bad FMU-state arguments (NULL pointers, a buffer too small) get fmi2Error, not a crash
+ *    or a truncated state in the backend, and a previous state passed to fmi2GetFMUstate or
+ *    fmi2DeSerializeFMUstate for re-use is freed (the backend would leak it).
  *
  * Only the Co-Simulation and common functions exist: the FMUs declare no Model Exchange.
  */
@@ -512,12 +517,13 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     FORWARD(fmi2SetString, c, vr, nvr, value);
 }
 
-/* fmi2Error with `text` logged if `missing` (a NULL argument the backend would dereference). */
-static int refuse_null(fmi2Component c, int missing, const char *text)
+/* Logs `text` as an error if `bad` (an argument the backend would misuse: a NULL pointer it
+ * dereferences, a buffer too small); returns `bad`, for the caller to return fmi2Error. */
+static int refuse_argument(fmi2Component c, int bad, const char *text)
 {
-    if (missing && c != NULL)
+    if (bad && c != NULL)
         host_log(c, ((Instance *)c)->name, fmi2Error, "logStatusError", text);
-    return missing;
+    return bad;
 }
 
 /* After the backend made `fresh` (with `status`): stores it in *FMUstate and frees the state
@@ -537,7 +543,7 @@ static fmi2Status replace_state(fmi2Component c, fmi2Status status, fmi2FMUstate
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    if (refuse_null(c, FMUstate == NULL, "fmi2GetFMUstate: FMUstate is NULL"))
+    if (refuse_argument(c, FMUstate == NULL, "fmi2GetFMUstate: FMUstate is NULL"))
         return fmi2Error;
     fmi2FMUstate fresh = NULL;
     fmi2Status status;
@@ -547,14 +553,14 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
-    if (refuse_null(c, FMUstate == NULL, "fmi2SetFMUstate: FMUstate is NULL"))
+    if (refuse_argument(c, FMUstate == NULL, "fmi2SetFMUstate: FMUstate is NULL"))
         return fmi2Error;
     FORWARD(fmi2SetFMUstate, c, FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    if (refuse_null(c, FMUstate == NULL, "fmi2FreeFMUstate: FMUstate is NULL"))
+    if (refuse_argument(c, FMUstate == NULL, "fmi2FreeFMUstate: FMUstate is NULL"))
         return fmi2Error;
     if (*FMUstate == NULL)
         return fmi2OK; /* FMI 2.0: freeing a NULL state is ignored */
@@ -566,7 +572,7 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
-    if (refuse_null(c, FMUstate == NULL || size == NULL,
+    if (refuse_argument(c, FMUstate == NULL || size == NULL,
                     "fmi2SerializedFMUstateSize: FMUstate or size is NULL"))
         return fmi2Error;
     FORWARD(fmi2SerializedFMUstateSize, c, FMUstate, size);
@@ -575,16 +581,26 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
                                  fmi2Byte serializedState[], size_t size)
 {
-    if (refuse_null(c, FMUstate == NULL || serializedState == NULL,
+    if (refuse_argument(c, FMUstate == NULL || serializedState == NULL,
                     "fmi2SerializeFMUstate: FMUstate or serializedState is NULL"))
         return fmi2Error;
-    FORWARD(fmi2SerializeFMUstate, c, FMUstate, serializedState, size);
+    /* The backend copies `size` bytes whatever the state's length: it would read past the
+     * state for a larger size and silently truncate it for a smaller one. */
+    size_t needed = 0;
+    fmi2Status status;
+    CALL_BACKEND(status, fmi2SerializedFMUstateSize, c, FMUstate, &needed);
+    if (status > fmi2Warning)
+        return status;
+    if (refuse_argument(c, size < needed, "fmi2SerializeFMUstate: the buffer is smaller than "
+                                      "fmi2SerializedFMUstateSize says the state needs"))
+        return fmi2Error;
+    FORWARD(fmi2SerializeFMUstate, c, FMUstate, serializedState, needed);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
                                    size_t size, fmi2FMUstate *FMUstate)
 {
-    if (refuse_null(c, FMUstate == NULL || (serializedState == NULL && size > 0),
+    if (refuse_argument(c, FMUstate == NULL || (serializedState == NULL && size > 0),
                     "fmi2DeSerializeFMUstate: serializedState or FMUstate is NULL"))
         return fmi2Error;
     fmi2FMUstate fresh = NULL;
