@@ -173,8 +173,8 @@ class AuvmsSlave(Fmi2Slave):
     # -- FMU state ------------------------------------------------------------------------
     def internal_state(self):
         """The FMU's state beyond its variables (integrators, filters, generators, ...), as
-        plain JSON-able values (copies); None before exit_initialization_mode. Subclasses with
-        such state override this and restore_internal_state."""
+        plain JSON-able values (copies), e.g. None before exit_initialization_mode.
+        Subclasses with such state override this and restore_internal_state."""
         return None
 
     def restore_internal_state(self, state) -> None:
