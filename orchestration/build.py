@@ -9,15 +9,21 @@ After pythonfmu has built an FMU, its binary becomes binaries/linux64/<id>_pytho
 the shim fmus/common/native/auvms_fmi2_shim.c (compiled into build/native/ when its source
 changed; its header says what it is for) takes its place as binaries/linux64/<id>.so. The FMUs ship linux64 binaries only: the
 other platforms' pythonfmu binaries are dropped, since they would bypass the shim.
+
+The FMUs run on the Python that builds them: the shim records this interpreter and its
+libpython (python_runtime()), loads them in hosts that are not Python processes, and each FMU
+documents them in documentation/python-runtime.txt.
 """
 from __future__ import annotations
 
 import argparse
 import hashlib
 import importlib.util
+import json
 import os
 import subprocess
 import sys
+import sysconfig
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
@@ -36,6 +42,10 @@ SHIM_LIBRARIES = ("-ldl", "-lpthread")
 BINARY_DIR = "binaries/linux64/"
 # The shim opens <id> + BACKEND_SUFFIX beside itself (BACKEND_SUFFIX in the shim's source).
 BACKEND_SUFFIX = "_pythonfmu.so"
+RUNTIME_NOTE = "documentation/python-runtime.txt"
+# pythonfmu options: every FMU saves, restores and serializes its complete state
+# (AuvmsSlave._get_fmu_state and the serialization hooks in auvmsfmi/slave.py).
+PYTHONFMU_OPTIONS = ("--handle-state", "--serialize-state")
 
 # Model name -> adapter script. The model name is the adapter's class name.
 FMU_SOURCES: dict[str, Path] = {
@@ -57,8 +67,16 @@ def _source_files(script: Path) -> list[Path]:
     return files
 
 
+def python_runtime() -> dict[str, str]:
+    """The Python the FMUs need: this interpreter (its site-packages hold numpy etc.) and the
+    libpython it runs on."""
+    library = Path(sysconfig.get_config_var("LIBDIR") or "") / (
+        sysconfig.get_config_var("INSTSONAME") or f"libpython{sysconfig.get_python_version()}.so")
+    return {"program": sys.executable, "libpython": str(library)}
+
+
 def source_digest(script: Path) -> str:
-    digest = hashlib.sha256()
+    digest = hashlib.sha256(json.dumps(python_runtime(), sort_keys=True).encode())
     for path in _source_files(script):
         digest.update(path.relative_to(PROJECT_ROOT).as_posix().encode())
         digest.update(path.read_bytes())
@@ -84,28 +102,48 @@ def _fmi2_headers() -> Path:
     return Path(spec.submodule_search_locations[0]) / "c-code"
 
 
-def _shim_command(output: Path) -> list[str]:
-    return ["gcc", *SHIM_FLAGS, f"-I{_fmi2_headers()}", "-o", str(output), str(SHIM_SOURCE),
-            *SHIM_LIBRARIES]
+def _shim_command(output: Path, runtime: dict[str, str]) -> list[str]:
+    # C string literals: JSON's escaping suits file paths.
+    defines = [f"-DAUVMS_LIBPYTHON={json.dumps(runtime['libpython'])}",
+               f"-DAUVMS_PYTHON_PROGRAM={json.dumps(runtime['program'])}"]
+    return ["gcc", *SHIM_FLAGS, *defines, f"-I{_fmi2_headers()}", "-o", str(output),
+            str(SHIM_SOURCE), *SHIM_LIBRARIES]
+
+
+def _runtime_note() -> str:
+    runtime = python_runtime()
+    return (f"This FMU embeds Python through pythonfmu and runs on the Python that built it:\n"
+            f"  interpreter (program name): {runtime['program']}\n"
+            f"  libpython:                  {runtime['libpython']}\n"
+            f"That interpreter must have numpy installed (the version pyproject.toml pins; "
+            f"pythonfmu and the model code are bundled in resources/). In a Python host the "
+            f"host's own interpreter is used instead and must have numpy. Other hosts need "
+            f"nothing in their environment: the FMU's binary loads libpython and names the "
+            f"interpreter itself.\n")
+
+
+def compile_shim(output: Path, runtime: dict[str, str]) -> None:
+    """Compile the shim into `output` for the Python `runtime` (as python_runtime())."""
+    try:
+        result = subprocess.run(_shim_command(output, runtime), capture_output=True, text=True)
+    except FileNotFoundError:
+        raise RuntimeError("compiling the FMI shim needs gcc, which is not on PATH: install "
+                           "gcc (Debian: apt-get install gcc)") from None
+    if result.returncode != 0:
+        output.unlink(missing_ok=True)
+        raise RuntimeError(f"compiling {SHIM_SOURCE} failed:\n{result.stdout}{result.stderr}")
 
 
 def build_shim() -> Path:
     """Compile the shim into build/native/ unless its source and command are unchanged."""
     stamp = SHIM_BINARY.with_name(SHIM_BINARY.name + ".sha256")
-    digest = hashlib.sha256(SHIM_SOURCE.read_bytes()
-                            + " ".join(_shim_command(SHIM_BINARY)).encode()).hexdigest()
+    command = _shim_command(SHIM_BINARY, python_runtime())
+    digest = hashlib.sha256(SHIM_SOURCE.read_bytes() + " ".join(command).encode()).hexdigest()
     if SHIM_BINARY.exists() and stamp.exists() and stamp.read_text() == digest:
         return SHIM_BINARY
     NATIVE_DIR.mkdir(parents=True, exist_ok=True)
     partial = SHIM_BINARY.with_name(f"{SHIM_BINARY.name}.{os.getpid()}.partial")
-    try:
-        result = subprocess.run(_shim_command(partial), capture_output=True, text=True)
-    except FileNotFoundError:
-        raise RuntimeError("compiling the FMI shim needs gcc, which is not on PATH: install "
-                           "gcc (Debian: apt-get install gcc)") from None
-    if result.returncode != 0:
-        partial.unlink(missing_ok=True)
-        raise RuntimeError(f"compiling {SHIM_SOURCE} failed:\n{result.stdout}{result.stderr}")
+    compile_shim(partial, python_runtime())
     os.replace(partial, SHIM_BINARY)  # atomic: concurrent builds never see half a library
     stamp.write_text(digest)
     return SHIM_BINARY
@@ -131,6 +169,7 @@ def _install_shim(fmu: Path, shim: Path) -> None:
                     name = f"{BINARY_DIR}{identifier}{BACKEND_SUFFIX}"
                 target.writestr(_renamed(entry, name), source.read(entry))
             target.write(shim, binary)
+            target.writestr(RUNTIME_NOTE, _runtime_note())
     os.replace(partial, fmu)
 
 
@@ -148,7 +187,7 @@ def build_fmu(model_name: str) -> Path:
     target = fmu_path(model_name)
     target.unlink(missing_ok=True)
     command = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(FMU_DIR),
-               *[str(p) for p in BUNDLED_PACKAGES]]
+               *PYTHONFMU_OPTIONS, *[str(p) for p in BUNDLED_PACKAGES]]
     result = subprocess.run(command, capture_output=True, text=True,
                             env={"PYTHONPATH": str(PROJECT_ROOT / "fmus" / "common"),
                                  "PATH": "/usr/bin:/bin"})

@@ -18,6 +18,23 @@
  *    Messages with status fmi2Error or fmi2Fatal always reach the host: they explain a failed
  *    call (as the FMI Reference FMUs do).
  *
+ * 3. The FMU loads in any host, not only in a Python process. pythonfmu's binary leaves
+ *    Python's C symbols unresolved (PythonFMU #202) and lets the embedded interpreter find its
+ *    prefix through the host's PATH. Before opening the backend, a host without Python gets
+ *    the libpython of the build loaded with RTLD_GLOBAL (the backend and Python's extension
+ *    modules such as numpy's resolve against it), and an interpreter not yet initialized gets
+ *    the build's Python as program name, so that it finds that Python's standard library and
+ *    site-packages. In a Python host the interpreter is already running: nothing changes.
+ *
+ *    Two more defects of pythonfmu's binary matter to such hosts and are mended here: it
+ *    creates and destroys a Python thread state per call from a thread Python does not know
+ *    (keep_python_thread_state), and it releases its interpreter twice at process exit
+ *    (release_python_at_exit).
+ *
+ * 4. Bad FMU-state arguments (NULL pointers, a buffer too small) get fmi2Error, not a crash
+ *    or a truncated state in the backend, and a previous state passed to fmi2GetFMUstate or
+ *    fmi2DeSerializeFMUstate for re-use is freed (the backend would leak it).
+ *
  * Only the Co-Simulation and common functions exist: the FMUs declare no Model Exchange.
  */
 #define _GNU_SOURCE
@@ -26,8 +43,16 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
+#include <wchar.h>
 
 #include "fmi2Functions.h"
+
+/* The Python runtime of the build (orchestration/build.py defines both): the libpython file
+ * and the interpreter whose site-packages hold the FMUs' dependencies (numpy, ...). */
+#if !defined(AUVMS_LIBPYTHON) || !defined(AUVMS_PYTHON_PROGRAM)
+#error "compile with -DAUVMS_LIBPYTHON=\"<path of libpython3.x.so>\" -DAUVMS_PYTHON_PROGRAM=\"<python>\""
+#endif
 
 /* Prefix of a refusal message; must equal REFUSAL_MARKER in fmus/common/auvmsfmi/slave.py. */
 #define REFUSAL_MARKER "[auvms-refused] "
@@ -127,21 +152,127 @@ static int backend_path(char *path, size_t size, char *error, size_t error_size)
     return 0;
 }
 
+/* The few functions of Python's C API the shim calls, resolved in the process at run time:
+ * the shim does not link libpython (a Python host must keep its own). */
+#define PYTHON_FUNCTIONS(X)                                                                \
+    X(int, Py_IsInitialized, (void))                                                       \
+    X(wchar_t *, Py_DecodeLocale, (const char *text, size_t *size))                        \
+    X(void, Py_SetProgramName, (const wchar_t *name))                                      \
+    X(void *, PyGILState_GetThisThreadState, (void))                                       \
+    X(int, PyGILState_Ensure, (void))                                                      \
+    X(void *, PyEval_SaveThread, (void))
+
+typedef struct {
+#define DECLARE_PYTHON_POINTER(result, name, parameters) result(*name) parameters;
+    PYTHON_FUNCTIONS(DECLARE_PYTHON_POINTER)
+#undef DECLARE_PYTHON_POINTER
+} Python;
+
+static Python python;
+
+/* Makes libpython's symbols global in the process unless they are already (a Python host, a
+ * preloaded libpython, or another of our FMUs did it); 0 on success. Only the build's file
+ * will do: another libpython (the system's, of another patch release) would not match the
+ * standard library that the program name leads to. */
+static int provide_libpython(char *error, size_t error_size)
+{
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL)
+        return 0;
+    if (dlopen(AUVMS_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL) != NULL)
+        return 0;
+    snprintf(error, error_size, "the FMU runs on the Python that built it, whose libpython "
+             "cannot be loaded: %s (documentation/python-runtime.txt in the FMU; rebuild the "
+             "FMUs on this machine)", dlerror());
+    return -1;
+}
+
+/* Resolves `python` in the process (libpython is global by now); 0 on success. */
+static int resolve_python(char *error, size_t error_size)
+{
+#define RESOLVE_PYTHON(result, name, parameters)                                           \
+    *(void **)&python.name = dlsym(RTLD_DEFAULT, #name);                                   \
+    if (python.name == NULL) {                                                             \
+        snprintf(error, error_size, "the Python runtime in this process lacks %s", #name); \
+        return -1;                                                                         \
+    }
+    PYTHON_FUNCTIONS(RESOLVE_PYTHON)
+#undef RESOLVE_PYTHON
+    return 0;
+}
+
+/* Before pythonfmu initializes the interpreter, names the build's Python as its program, so
+ * that the interpreter's prefix (standard library, site-packages) does not depend on the
+ * host's PATH. Returns 0 on success. */
+static int name_python_program(char *error, size_t error_size)
+{
+    if (python.Py_IsInitialized())
+        return 0;
+    /* Python aborts the process if it finds no standard library: refuse instead. */
+    if (access(AUVMS_PYTHON_PROGRAM, X_OK) != 0) {
+        snprintf(error, error_size, "the FMU runs on the Python that built it, %s, which is "
+                 "not on this machine (documentation/python-runtime.txt in the FMU; rebuild "
+                 "the FMUs on this machine)", AUVMS_PYTHON_PROGRAM);
+        return -1;
+    }
+    /* Python keeps the pointer until it is initialized: the decoded name is never freed. */
+    static wchar_t *program_name;
+    if (program_name == NULL)
+        program_name = python.Py_DecodeLocale(AUVMS_PYTHON_PROGRAM, NULL);
+    if (program_name == NULL) {
+        snprintf(error, error_size, "cannot decode the Python program name %s",
+                 AUVMS_PYTHON_PROGRAM);
+        return -1;
+    }
+    python.Py_SetProgramName(program_name);
+    return 0;
+}
+
+/* pythonfmu wraps every call in PyGILState_Ensure / PyGILState_Release. On a thread that has
+ * no Python thread state (every thread of a C host, libcosim's workers) that pair creates and
+ * destroys one per call, which costs more than many of the calls themselves. Once per thread,
+ * after the interpreter runs, the shim gives the thread a state that outlives the calls: it
+ * takes one with PyGILState_Ensure and releases the GIL without releasing the state. */
+static void keep_python_thread_state(void)
+{
+    static __thread int kept;
+    if (kept || !python.Py_IsInitialized())
+        return;
+    kept = 1;
+    if (python.PyGILState_GetThisThreadState() == NULL) {
+        python.PyGILState_Ensure();
+        python.PyEval_SaveThread();
+    }
+}
+
+typedef void FinalizeFunction(void);
+static FinalizeFunction *backend_finalize;
+
+static void finalize_backend_at_exit(void) { backend_finalize(); }
+
+/* pythonfmu's binary releases its interpreter keeper (a static shared_ptr) twice at process
+ * exit: its static destructor runs first, then its ELF destructor finalizePythonInterpreter
+ * assigns to the destroyed pointer and frees the keeper again, which corrupts the heap and
+ * aborts a C host at exit. Calling finalizePythonInterpreter from an atexit handler
+ * registered after the backend was opened (so it runs before the backend's static
+ * destructor) releases the keeper once, while it is alive; the two later calls find it
+ * empty. */
+static void release_python_at_exit(void *handle)
+{
+    backend_finalize = (FinalizeFunction *)dlsym(handle, "finalizePythonInterpreter");
+    if (backend_finalize != NULL)
+        atexit(finalize_backend_at_exit);
+}
+
 /* Opens the backend at `path` and resolves its functions into `loaded`; 0 on success. */
 static int open_backend(const char *path, Backend *loaded, char *error, size_t error_size)
 {
-    /* Issue 5 (non-Python hosts) belongs here, before the backend is opened: promote
-     * libpython to RTLD_GLOBAL and set the interpreter's program name. */
+    if (provide_libpython(error, error_size) != 0 || resolve_python(error, error_size) != 0
+        || name_python_program(error, error_size) != 0)
+        return -1;
     void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (handle == NULL) {
-        const char *reason = dlerror();
-        int python_missing = strstr(reason, "undefined symbol: _Py") != NULL
-                             || strstr(reason, "undefined symbol: Py") != NULL;
-        snprintf(error, error_size, "cannot load the FMU's pythonfmu binary %s: %s%s", path,
-                 reason,
-                 python_missing ? " (the host process must provide the Python runtime: load "
-                                  "the FMU from Python, or preload libpython3.11)"
-                                : "");
+        snprintf(error, error_size, "cannot load the FMU's pythonfmu binary %s: %s", path,
+                 dlerror());
         return -1;
     }
 #define RESOLVE(name)                                                                      \
@@ -153,6 +284,7 @@ static int open_backend(const char *path, Backend *loaded, char *error, size_t e
     }
     BACKEND_FUNCTIONS(RESOLVE)
 #undef RESOLVE
+    release_python_at_exit(handle);
     return 0;
 }
 
@@ -197,6 +329,7 @@ static Instance *usable(fmi2Component c, const char *function)
         return NULL;
     }
     inst->refused = 0;
+    keep_python_thread_state();
     return inst;
 }
 
@@ -214,10 +347,20 @@ static fmi2Status outcome(Instance *inst, fmi2Status status)
 /* Body of a forwarding function: `function` on the backend with the component and the rest
  * of the arguments. A NULL component is a host error; a broken instance stays fatal. */
 #define FORWARD(function, c, ...)                                                          \
-    Instance *inst = usable(c, #function);                                                 \
-    if (inst == NULL)                                                                      \
-        return c == NULL ? fmi2Error : fmi2Fatal;                                          \
-    return outcome(inst, backend.function(inst->real, ##__VA_ARGS__))
+    do {                                                                                   \
+        fmi2Status forwarded;                                                              \
+        CALL_BACKEND(forwarded, function, c, ##__VA_ARGS__);                               \
+        return forwarded;                                                                  \
+    } while (0)
+
+/* FORWARD's call without the return: `status` receives the host's view of the result. */
+#define CALL_BACKEND(status, function, c, ...)                                             \
+    do {                                                                                   \
+        Instance *callee = usable(c, #function);                                           \
+        status = callee == NULL ? (c == NULL ? fmi2Error : fmi2Fatal)                      \
+                                : outcome(callee, backend.function(callee->real,           \
+                                                                   ##__VA_ARGS__));        \
+    } while (0)
 
 /* ---- FMI 2.0 common functions -------------------------------------------------------- */
 
@@ -374,36 +517,96 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     FORWARD(fmi2SetString, c, vr, nvr, value);
 }
 
+/* Logs `text` as an error if `bad` (an argument the backend would misuse: a NULL pointer it
+ * dereferences, a buffer too small); returns `bad`, for the caller to return fmi2Error. */
+static int refuse_argument(fmi2Component c, int bad, const char *text)
+{
+    if (bad && c != NULL)
+        host_log(c, ((Instance *)c)->name, fmi2Error, "logStatusError", text);
+    return bad;
+}
+
+/* After the backend made `fresh` (with `status`): stores it in *FMUstate and frees the state
+ * the host passed in there, if any. FMI 2.0 lets a host pass a previous state for re-use;
+ * the backend would overwrite the pointer and leak that state. */
+static fmi2Status replace_state(fmi2Component c, fmi2Status status, fmi2FMUstate *FMUstate,
+                                fmi2FMUstate fresh)
+{
+    if (status > fmi2Warning)
+        return status;
+    fmi2FMUstate previous = *FMUstate;
+    *FMUstate = fresh;
+    if (previous != NULL)
+        CALL_BACKEND(status, fmi2FreeFMUstate, c, &previous);
+    return status;
+}
+
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    FORWARD(fmi2GetFMUstate, c, FMUstate);
+    if (refuse_argument(c, FMUstate == NULL, "fmi2GetFMUstate: FMUstate is NULL"))
+        return fmi2Error;
+    fmi2FMUstate fresh = NULL;
+    fmi2Status status;
+    CALL_BACKEND(status, fmi2GetFMUstate, c, &fresh);
+    return replace_state(c, status, FMUstate, fresh);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
 {
+    if (refuse_argument(c, FMUstate == NULL, "fmi2SetFMUstate: FMUstate is NULL"))
+        return fmi2Error;
     FORWARD(fmi2SetFMUstate, c, FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 {
-    FORWARD(fmi2FreeFMUstate, c, FMUstate);
+    if (refuse_argument(c, FMUstate == NULL, "fmi2FreeFMUstate: FMUstate is NULL"))
+        return fmi2Error;
+    if (*FMUstate == NULL)
+        return fmi2OK; /* FMI 2.0: freeing a NULL state is ignored */
+    fmi2Status status;
+    CALL_BACKEND(status, fmi2FreeFMUstate, c, FMUstate);
+    *FMUstate = NULL; /* FMI 2.0: the function returns a null pointer in FMUstate */
+    return status;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
+    if (refuse_argument(c, FMUstate == NULL || size == NULL,
+                    "fmi2SerializedFMUstateSize: FMUstate or size is NULL"))
+        return fmi2Error;
     FORWARD(fmi2SerializedFMUstateSize, c, FMUstate, size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
                                  fmi2Byte serializedState[], size_t size)
 {
-    FORWARD(fmi2SerializeFMUstate, c, FMUstate, serializedState, size);
+    if (refuse_argument(c, FMUstate == NULL || serializedState == NULL,
+                    "fmi2SerializeFMUstate: FMUstate or serializedState is NULL"))
+        return fmi2Error;
+    /* The backend copies `size` bytes whatever the state's length: it would read past the
+     * state for a larger size and silently truncate it for a smaller one. */
+    size_t needed = 0;
+    fmi2Status status;
+    CALL_BACKEND(status, fmi2SerializedFMUstateSize, c, FMUstate, &needed);
+    if (status > fmi2Warning)
+        return status;
+    if (refuse_argument(c, size < needed, "fmi2SerializeFMUstate: the buffer is smaller than "
+                                      "fmi2SerializedFMUstateSize says the state needs"))
+        return fmi2Error;
+    FORWARD(fmi2SerializeFMUstate, c, FMUstate, serializedState, needed);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
                                    size_t size, fmi2FMUstate *FMUstate)
 {
-    FORWARD(fmi2DeSerializeFMUstate, c, serializedState, size, FMUstate);
+    if (refuse_argument(c, FMUstate == NULL || (serializedState == NULL && size > 0),
+                    "fmi2DeSerializeFMUstate: serializedState or FMUstate is NULL"))
+        return fmi2Error;
+    fmi2FMUstate fresh = NULL;
+    fmi2Status status;
+    CALL_BACKEND(status, fmi2DeSerializeFMUstate, c, serializedState, size, &fresh);
+    return replace_state(c, status, FMUstate, fresh);
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
