@@ -5,6 +5,8 @@ Commands:
                  systems; write CSVs, metrics (Table IV layout), figures (Figs. 9-14), report
   regress        rerun stored regression references and report every difference
   build          build the FMUs and SSP archives that are stale
+  sweep          robustness studies: parameter sweeps and Monte Carlo over noise seeds,
+                 in local processes or on a Dask cluster (orchestration/sweep.py)
 Every user error ends with one line `error: ...` and exit code 2; results are written
 atomically (a run that fails leaves no half-written results folder).
 """
@@ -97,6 +99,11 @@ def make_parser() -> argparse.ArgumentParser:
                          help="write the references from this run instead of comparing")
     regress.set_defaults(scenario=None)  # all scenarios unless one is named
     commands.add_parser("build", help="build the stale FMUs and SSP archives")
+    from orchestration.sweep import add_arguments as sweep_arguments
+    sweep = commands.add_parser("sweep", help="parameter sweeps / Monte Carlo (presets of "
+                                "Figs. 15, 16); results/sweeps/<study>/")
+    common(sweep)
+    sweep_arguments(sweep)
     return parser
 
 
@@ -171,7 +178,9 @@ def main(argv: list[str] | None = None) -> int:
         build_all(quiet=getattr(args, "quiet", False))
         if args.command == "build":
             return 0
-        return {"run": command_run, "regress": command_regress}[args.command](args)
+        from orchestration.sweep import command_sweep
+        return {"run": command_run, "regress": command_regress,
+                "sweep": command_sweep}[args.command](args)
     except KeyboardInterrupt:
         print("error: interrupted; no results were written", file=sys.stderr)
         return 130

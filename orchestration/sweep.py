@@ -1,0 +1,502 @@
+"""Robustness studies (sweeps): what a study is, how it expands into runs, how runs are keyed,
+and the presets of the paper's Figs. 15 and 16.
+
+A study = one or more SSP systems (a controller each) x a scenario (parameter set) x the
+Cartesian product of its axes x noise seeds. An axis is either a plain parameter
+(`--param controller.Kc=0.05,1,10`, the value goes to that SSP path) or a preset's axis (its
+value is mapped to one or more parameters per controller, e.g. the Kc preset sets the PID's
+KP, KI and KD). Every run is fully described by a `RunSpec` (picklable, self-contained), keyed
+by a hash of everything that determines its result (`run_key`).
+
+Value syntax of `--param PATH=VALUES`:
+  a,b,c            a list of numbers (or true/false for Boolean parameters)
+  lin:A:B:N        N evenly spaced values from A to B (both included)
+  log:A:B:N        N logarithmically spaced values from A to B (A, B > 0; both included)
+Generated values are rounded to 12 significant digits so that keys are stable. Several
+--param give the Cartesian product; `--seeds N` (1..N), `--seeds A-B` or `--seeds a,b,c` set
+plant.noise_seed (the Monte Carlo repetitions).
+
+Execution is in orchestration/sweep_exec.py, tables and figures in orchestration/sweep_report.py.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import itertools
+import json
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from orchestration.bootstrap import PROJECT_ROOT
+from orchestration.cli import CONTROLLERS, SCENARIOS, UsageError
+
+SEED_PATH = "plant.noise_seed"
+SWEEPS_DIR = PROJECT_ROOT / "results" / "sweeps"
+# A list of positive values spanning at least this ratio is drawn on a log axis.
+LOG_AXIS_RATIO = 20.0
+KEY_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept dimension: `name` (an SSP path for --param, a preset's axis name otherwise),
+    its values in order, whether they are log-spaced (log x-axis), and a label for figures."""
+
+    name: str
+    values: tuple
+    log: bool
+    label: str
+
+    @property
+    def column(self) -> str:
+        return f"axis:{self.name}"
+
+
+def _number(text: str, context: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise UsageError(f"{context}: '{text}' is not a number") from None
+    if not math.isfinite(value):
+        raise UsageError(f"{context}: '{text}' is not a finite number")
+    return value
+
+
+def _clean(value: float) -> float | int:
+    value = float(f"{value:.12g}")
+    return value
+
+
+def parse_values(text: str, context: str) -> tuple[tuple, bool]:
+    """(values, log_spaced) of a value spec (module docstring)."""
+    text = text.strip()
+    if not text:
+        raise UsageError(f"{context}: no values (give a,b,c or lin:A:B:N or log:A:B:N)")
+    kind, _, rest = text.partition(":")
+    if kind in ("lin", "log") and rest:
+        parts = rest.split(":")
+        if len(parts) != 3:
+            raise UsageError(f"{context}: '{text}' must be {kind}:START:STOP:COUNT")
+        start, stop = (_number(p, context) for p in parts[:2])
+        count = _number(parts[2], context)
+        if not count.is_integer():
+            raise UsageError(f"{context}: the count '{parts[2]}' in '{text}' is not a whole "
+                             "number")
+        count = int(count)
+        if count < 1:
+            raise UsageError(f"{context}: '{text}' is an empty range (count {count}; it must "
+                             "be >= 1)")
+        if kind == "log" and (start <= 0 or stop <= 0):
+            raise UsageError(f"{context}: '{text}': a log range needs START and STOP > 0")
+        if count == 1:
+            if start != stop:
+                raise UsageError(f"{context}: '{text}' has one value but START != STOP")
+            return (_clean(start),), False
+        if kind == "lin":
+            values = [start + (stop - start) * i / (count - 1) for i in range(count)]
+        else:
+            ratio = math.log(stop / start)
+            values = [start * math.exp(ratio * i / (count - 1)) for i in range(count)]
+        values[0], values[-1] = start, stop
+        return tuple(_clean(v) for v in values), kind == "log"
+    values = []
+    for item in text.split(","):
+        item = item.strip()
+        if not item:
+            raise UsageError(f"{context}: '{text}' has an empty item")
+        if item.lower() in ("true", "false"):
+            values.append(item.lower() == "true")
+        else:
+            number = _number(item, context)
+            values.append(_clean(number))
+    if len(set(values)) != len(values):
+        raise UsageError(f"{context}: '{text}' repeats a value")
+    numbers = [v for v in values if not isinstance(v, bool)]
+    log = (len(numbers) == len(values) >= 3 and min(numbers) > 0
+           and max(numbers) / min(numbers) >= LOG_AXIS_RATIO)
+    return tuple(values), log
+
+
+def parse_param(text: str) -> Axis:
+    """`component.variable=VALUES` -> Axis (the path is checked later, against the systems)."""
+    path, sep, spec = text.partition("=")
+    path = path.strip()
+    if not sep or "." not in path:
+        raise UsageError(f"--param '{text}' is not of the form component.variable=VALUES")
+    values, log = parse_values(spec, f"--param {path}")
+    return Axis(path, values, log, path)
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """'N' -> 1..N, 'A-B' -> A..B, 'a,b,c' -> those."""
+    context = f"--seeds '{text}'"
+
+    def integer(part: str) -> int:
+        try:
+            return int(part)
+        except ValueError:
+            raise UsageError(f"{context}: '{part}' is not a whole number") from None
+    text = text.strip()
+    if "," in text:
+        seeds = tuple(integer(p.strip()) for p in text.split(","))
+    elif "-" in text.lstrip("-"):
+        first, _, last = text.partition("-")
+        a, b = integer(first), integer(last)
+        if b < a:
+            raise UsageError(f"{context} is an empty range")
+        seeds = tuple(range(a, b + 1))
+    else:
+        n = integer(text)
+        if n < 1:
+            raise UsageError(f"{context}: the number of seeds must be >= 1")
+        seeds = tuple(range(1, n + 1))
+    if len(set(seeds)) != len(seeds):
+        raise UsageError(f"{context} repeats a seed")
+    return seeds
+
+
+# -- presets ---------------------------------------------------------------------------------
+Mapping_ = Callable[[float], dict[str, float]]
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A paper figure: an axis whose value each controller maps to its own parameters
+    (`mapping[controller]` is a function value -> {path: value}, or a string saying why that
+    controller has no analogue), the paper's claim and the range it is made on."""
+
+    name: str
+    figure: str
+    axis: Axis
+    mapping: Mapping[str, Mapping_ | str]
+    claim: str
+    claim_range: tuple[float, float]
+    seeds: int = 3
+
+
+def _scaled(**nominal: float) -> Mapping_:
+    """Each controller.<name> = nominal * value / 5 (the RSIFLC's nominal Kc is 5)."""
+    return lambda value: {f"controller.{name}": _clean(base * value / 5.0)
+                          for name, base in nominal.items()}
+
+
+def _direct(name: str) -> Mapping_:
+    return lambda value: {f"controller.{name}": value}
+
+
+_NO_ESTIMATOR = ("has no disturbance estimator, so nothing corresponds to Gamma (only the "
+                 "RSIFLC has one); sweep one of its own parameters with --param instead")
+_NO_SLOPE = ("has no separate error-dynamics slope: {detail}; sweep those with --param instead")
+
+PRESETS = {
+    "kc": Preset(
+        "kc", "Fig. 15(a): task-error norm against the gain Kc",
+        Axis("Kc", (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 40.0, 80.0), True,
+             "Kc (RSIFLC, CFLC); other controllers: their feedback gains x Kc / 5"),
+        {"rsiflc": _direct("Kc"), "cflc": _direct("Kc"),
+         "smc": _scaled(Ks1=2.0, Ks2=3.0), "pid": _scaled(KP=2.5, KI=3.5, KD=1.0)},
+        "similar control performance for Kc from 0.05 to 80", (0.05, 80.0)),
+    "gamma": Preset(
+        "gamma", "Fig. 15(b): task-error norm against the estimator gain Gamma",
+        Axis("Gamma", (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0), True, "Gamma"),
+        {"rsiflc": _direct("Gamma"), "cflc": "CFLC " + _NO_ESTIMATOR,
+         "smc": "SMC " + _NO_ESTIMATOR, "pid": "PID " + _NO_ESTIMATOR},
+        "control performance almost the same for Gamma from 0.05 to 50", (0.05, 50.0)),
+    "lambda": Preset(
+        "lambda", "Fig. 16(a): task-error norm against the gain Lambda",
+        Axis("Lambda", (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0), False,
+             "Lambda (RSIFLC); SMC: sliding-surface slope lambda"),
+        {"rsiflc": _direct("Lambda"), "smc": _direct("sliding_lambda"),
+         "cflc": "CFLC " + _NO_SLOPE.format(detail="its switching line is set by the ratio "
+                                             "edot_scale / e_scale, which also scales its gain"),
+         "pid": "PID " + _NO_SLOPE.format(detail="its slope KP / KD cannot change without "
+                                           "changing its gains")},
+        "satisfactory for Lambda from 2 to 10; the error grows beyond 10", (2.0, 10.0)),
+    "inertia": Preset(
+        "inertia", "Fig. 16(b): task-error norm against the model (inertia) error",
+        Axis("inertia_error_pct", tuple(float(p) for p in range(20, 75, 5)), False,
+             "model error (%): controller.model_scale = 1 - error / 100"),
+        {c: (lambda value: {"controller.model_scale": _clean(1.0 - value / 100.0)})
+         for c in CONTROLLERS},
+        "good performance even with a 70 % error in the inertia matrix", (20.0, 70.0)),
+}
+PRESET_ALIASES = {"fig15a": "kc", "fig15b": "gamma", "fig16a": "lambda", "fig16b": "inertia"}
+
+
+def preset(name: str) -> Preset:
+    name = PRESET_ALIASES.get(name.lower(), name.lower())
+    if name not in PRESETS:
+        raise UsageError(f"unknown preset '{name}' (presets: {', '.join(PRESETS)}; aliases "
+                         f"{', '.join(PRESET_ALIASES)})")
+    return PRESETS[name]
+
+
+# -- runs ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one run needs (sent to a worker as is) and its key."""
+
+    key: str
+    study: str
+    system: str                 # the system's name, normally the controller
+    ssp: str                    # path of the .ssp archive or folder
+    scenario: str
+    stop_time: float
+    step: float
+    axes: tuple                 # ((axis name, value), ...)
+    seed: int | None
+    overrides: tuple            # ((SSP path, value), ...), sorted by path
+
+    def as_dict(self) -> dict:
+        return {"key": self.key, "study": self.study, "system": self.system, "ssp": self.ssp,
+                "scenario": self.scenario, "stop_time": self.stop_time, "step": self.step,
+                "axes": list(self.axes), "seed": self.seed, "overrides": list(self.overrides)}
+
+
+def run_key(system: str, ssp: str, scenario: str, stop_time: float, step: float,
+            overrides: Mapping[str, object]) -> str:
+    """Hash of what determines a run's result: the system (name and archive file name, not
+    its folder, so a moved checkout resumes), scenario, stop time, step and every parameter
+    override including the seed. Values are normalized by their FMU type beforehand."""
+    document = {"v": KEY_VERSION, "system": system, "ssp": Path(ssp).name,
+                "scenario": scenario, "stop_time": repr(float(stop_time)),
+                "step": repr(float(step)),
+                "parameters": {k: repr(v) for k, v in sorted(overrides.items())}}
+    text = json.dumps(document, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+@dataclass
+class Study:
+    name: str
+    scenario: str
+    systems: dict[str, Path]            # system name -> .ssp
+    axes: list[Axis]
+    seeds: tuple[int, ...] | None
+    fixed: dict[str, object] = field(default_factory=dict)     # --set overrides
+    stop_time: float | None = None
+    step: float | None = None
+    preset: Preset | None = None
+    output: Path | None = None
+
+    @property
+    def folder(self) -> Path:
+        return Path(self.output) if self.output else SWEEPS_DIR / self.name
+
+    def overrides_for(self, system: str, point: Sequence) -> dict[str, object]:
+        """Parameter overrides of one axis point (without the seed) for one system."""
+        values = dict(self.fixed)
+        for axis, value in zip(self.axes, point):
+            if self.preset is not None and axis is self.preset.axis:
+                values.update(self.preset.mapping[system](value))
+            else:
+                values[axis.name] = value
+        return values
+
+    def points(self) -> list[tuple]:
+        return list(itertools.product(*(a.values for a in self.axes)))
+
+    @property
+    def run_count(self) -> int:
+        return len(self.systems) * len(self.points()) * len(self.seeds or (None,))
+
+
+def _preset_or_refuse(chosen: Preset, controllers: Sequence[str]) -> None:
+    for controller in controllers:
+        reason = chosen.mapping.get(controller)
+        if reason is None or isinstance(reason, str):
+            raise UsageError(f"preset '{chosen.name}' for controller '{controller}': "
+                             f"{reason or 'no analogous parameter'}")
+
+
+def define_study(args) -> Study:
+    """The study the command line asks for (checks what can be checked without the FMUs)."""
+    from orchestration.ssp_build import ssp_path
+    axes = [parse_param(text) for text in (args.param or [])]
+    chosen = preset(args.preset) if args.preset else None
+    if getattr(args, "ssp", None):
+        if chosen is not None:
+            raise UsageError("presets map their parameter per controller: use --param with "
+                             "--ssp, or -c with --preset")
+        if args.controller:
+            raise UsageError("give either -c controllers or --ssp systems, not both")
+        systems = {Path(p).stem: Path(p) for p in args.ssp}
+    else:
+        controllers = list(dict.fromkeys(args.controller or ["rsiflc"]))
+        systems = {c: ssp_path(c) for c in controllers}
+    if chosen is not None:
+        _preset_or_refuse(chosen, list(systems))
+        axes.insert(0, chosen.axis)
+    if not axes:
+        raise UsageError("nothing to sweep: give --preset NAME or at least one --param "
+                         "component.variable=VALUES")
+    names = [a.name for a in axes]
+    duplicate = next((n for n in names if names.count(n) > 1), None)
+    if duplicate:
+        raise UsageError(f"--param {duplicate} is given twice")
+    fixed = dict(args.set or [])
+    swept = {a.name for a in axes if chosen is None or a is not chosen.axis}
+    if chosen is not None:
+        for system in systems:
+            swept |= set(chosen.mapping[system](chosen.axis.values[0]))
+    clash = sorted(swept & (set(fixed) | ({SEED_PATH} if args.seeds is not None else set())))
+    if clash:
+        raise UsageError(f"{clash[0]} is both swept and set (by --set or --seeds)")
+    if SEED_PATH in swept or SEED_PATH in fixed:
+        seeds = None
+    elif args.seeds is not None:
+        seeds = parse_seeds(args.seeds)
+    elif chosen is not None:
+        seeds = tuple(range(1, chosen.seeds + 1))
+    else:
+        seeds = (1,)
+    scenario = args.scenario
+    if args.name:
+        name = args.name
+    else:
+        label = chosen.name if chosen else "_".join(a.name.split(".")[-1] for a in axes)
+        name = f"{label}-{scenario}-{'-'.join(systems)}"
+    if any(c in name for c in "/\\") or name in ("", ".", ".."):
+        raise UsageError(f"study name '{name}' must not contain path separators")
+    return Study(name, scenario, systems, axes, seeds, fixed, args.stop_time, args.step,
+                 chosen, args.output)
+
+
+# -- checks against the SSP systems ----------------------------------------------------------
+def _typed(value, variable, path: str):
+    """`value` converted to the FMU variable's type, or a UsageError."""
+    kind = variable.type
+    if kind == "Boolean":
+        if isinstance(value, bool):
+            return value
+        if value in (0, 1):
+            return bool(value)
+        raise UsageError(f"{path} is Boolean: value {value!r} must be true/false (or 0/1)")
+    if isinstance(value, bool):
+        raise UsageError(f"{path} is {kind}: value {value!r} is not a number")
+    if kind == "Integer":
+        if not float(value).is_integer():
+            raise UsageError(f"{path} is an Integer parameter: value {value!r} is not a "
+                             "whole number")
+        return int(value)
+    if kind == "Real":
+        return float(value)
+    raise UsageError(f"{path} is of type {kind}, which a sweep cannot set")
+
+
+def expand(study: Study) -> list[RunSpec]:
+    """Check every path and value against the systems (their components and FMU
+    modelDescriptions) and the scenario, then list the runs (system, point, seed order).
+    Raises UsageError / SspError before any run."""
+    from orchestration.ssp_master import SspError, SspSystem
+    specs = []
+    points = study.points()
+    for system_name, path in study.systems.items():
+        with SspSystem(path) as system:
+            system.parameter_values(study.scenario)     # SspError for an unknown set
+            stop = system.stop_time if study.stop_time is None else study.stop_time
+            step = system.step_size if study.step is None else study.step
+            if stop is None or step is None:
+                raise UsageError(f"{path}: the system has no default stop time or step: "
+                                 "give --stop-time and --step")
+            _check_timing(stop, step)
+            seeds = study.seeds
+            if SEED_PATH not in _variables(system):
+                if seeds not in (None, (1,)):
+                    raise UsageError(f"--seeds: system '{system_name}' has no {SEED_PATH}")
+                seeds = None
+
+            def typed(path_: str, value):
+                try:
+                    component, variable = system.resolve(path_, "parameter")
+                except SspError as error:
+                    raise UsageError(f"unknown parameter path: {error}") from None
+                if variable.causality not in ("parameter", "input") or \
+                        variable.variability == "constant":
+                    raise UsageError(f"{path_} is not a parameter of component "
+                                     f"'{component.name}' (causality {variable.causality})")
+                return _typed(value, variable, path_)
+            for point in points:
+                overrides = study.overrides_for(system_name, point)
+                overrides = {p: typed(p, v) for p, v in overrides.items()}
+                for seed in (seeds or (None,)):
+                    values = dict(overrides)
+                    if seed is not None:
+                        values[SEED_PATH] = typed(SEED_PATH, seed)
+                    key = run_key(system_name, str(path), study.scenario, stop, step, values)
+                    specs.append(RunSpec(key, study.name, system_name, str(path),
+                                         study.scenario, float(stop), float(step),
+                                         tuple(zip((a.name for a in study.axes), point)),
+                                         seed, tuple(sorted(values.items()))))
+    keys = [s.key for s in specs]
+    if len(set(keys)) != len(keys):
+        raise UsageError("two runs of the study have the same parameters (a value repeats)")
+    return specs
+
+
+def _variables(system) -> set[str]:
+    return {f"{c.name}.{v}" for c in system.components.values() for v in c.variables}
+
+
+def _check_timing(stop: float, step: float) -> None:
+    from orchestration.metrics import PAPER_SAMPLING
+    period = PAPER_SAMPLING.period
+    if abs(round(period / step) * step - period) > 1e-9:
+        raise UsageError(f"--step {step:g}: the metrics sample every {period:g} s (the "
+                         "paper's sampling), which must be a whole number of steps")
+    if stop < 2 * step:
+        raise UsageError(f"--stop-time {stop:g} must be at least two steps ({2 * step:g} s)")
+
+
+# -- command line ----------------------------------------------------------------------------
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The sweep command's own options (the common ones come from orchestration.cli)."""
+    parser.add_argument("--preset", help="a paper figure: kc (Fig. 15a), gamma (15b), "
+                        "lambda (16a), inertia (16b); RSIFLC unless -c says otherwise")
+    parser.add_argument("--param", action="append", metavar="COMPONENT.VARIABLE=VALUES",
+                        help="sweep a parameter (repeatable: Cartesian product); VALUES is "
+                             "a,b,c or lin:START:STOP:COUNT or log:START:STOP:COUNT")
+    parser.add_argument("--seeds", help="noise seeds (plant.noise_seed): N (1..N), A-B or "
+                        "a,b,c (default: 3 for presets, 1 otherwise)")
+    parser.add_argument("--ssp", type=Path, action="append",
+                        help="sweep this .ssp archive or folder instead of -c (repeatable)")
+    parser.add_argument("-j", "--jobs", type=int, help="local worker processes (default: "
+                        "all cores)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="run on this Dask "
+                        "distributed scheduler (e.g. tcp://host:8786) instead of locally")
+    parser.add_argument("--timeout", type=float, metavar="S", help="fail a run that takes "
+                        "longer than S seconds (local execution)")
+    parser.add_argument("--retry-failed", action="store_true",
+                        help="rerun the runs recorded as failed")
+    parser.add_argument("--metric", default="true_norm_l2",
+                        help="metric drawn and summarized (a metric column of runs.csv; "
+                             "default true_norm_l2)")
+    parser.add_argument("-n", "--name", help="study name (default: <preset or parameters>-"
+                        "<scenario>-<controllers>)")
+    parser.add_argument("-o", "--output", type=Path,
+                        help="study folder (default: results/sweeps/<name>/)")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="check the study and list its runs without running them")
+
+
+def command_sweep(args) -> int:
+    from orchestration import sweep_exec, sweep_report
+    study = define_study(args)
+    if args.metric not in sweep_exec.METRIC_COLUMNS:
+        raise UsageError(f"--metric {args.metric}: unknown (metrics: "
+                         f"{', '.join(sweep_exec.METRIC_COLUMNS)})")
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError("--jobs must be >= 1")
+    if args.timeout is not None and not args.timeout > 0:
+        raise UsageError("--timeout must be > 0")
+    specs = expand(study)
+    if args.dry_run:
+        for spec in specs:
+            print(spec.key, spec.system, dict(spec.overrides))
+        print(f"{len(specs)} runs", flush=True)
+        return 0
+    return sweep_exec.run_study(study, specs, jobs=args.jobs, scheduler=args.scheduler,
+                                retry_failed=args.retry_failed, timeout=args.timeout,
+                                quiet=args.quiet, metric=args.metric, report=sweep_report)

@@ -1,0 +1,578 @@
+"""Running a study's runs: one run (`execute_run`, the task function of both executors), the
+table of finished runs (`RunTable`, runs.csv, appended and flushed row by row), local worker
+processes (`LocalExecutor`), a Dask distributed cluster (`DaskExecutor`), and the progress
+line (`Progress`).
+
+Local execution: one worker *process* per core (`python -m orchestration.sweep_exec
+--worker`, in its own session so that Ctrl-C reaches only the command), fed one run at a time
+over a pipe by a thread of the command. A worker that dies (a crashing FMU, a signal) or
+exceeds --timeout fails only the run it was running (recorded with the exit status) and is
+replaced. Each worker keeps its SSP systems open between runs; the pythonfmu FMUs of one
+process share its embedded interpreter, and repeated instantiation is supported.
+
+Dask: `execute_run` is submitted once per run (pure=False, retries=0) to the scheduler's
+workers, which must import this project (start them with PYTHONPATH=<project root>, from an
+environment with the pinned dependencies) and see the .ssp files at the same paths (a shared
+folder); both are checked before the first run. Runs are deterministic (seeded), so both
+executors give the same metrics bit for bit.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import pickle
+import queue
+import select
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Iterator, Sequence
+from datetime import datetime, timezone
+from pathlib import Path
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+
+# Metric columns of runs.csv: name -> (sampling, error kind, series, statistic) of
+# orchestration.metrics.controller_metrics, or ("control_input_norm", statistic).
+# true_norm_l2 is the default of the figures: the L2 norm of ||e(t)|| (eq. 52, the true
+# end-effector error) on the paper's sampling (every 0.9 s, about 200 points on 180 s), i.e.
+# sqrt(Lx^2 + Ly^2) of the Table IV L2 columns.
+METRIC_COLUMNS = {
+    "true_norm_l2": ("every_0.9s", "true", "norm", "l2"),
+    "true_norm_rms": ("every_0.9s", "true", "norm", "rms"),
+    "true_norm_me": ("every_0.9s", "true", "norm", "me"),
+    "true_x_l2": ("every_0.9s", "true", "x", "l2"),
+    "true_y_l2": ("every_0.9s", "true", "y", "l2"),
+    "true_x_me": ("every_0.9s", "true", "x", "me"),
+    "true_y_me": ("every_0.9s", "true", "y", "me"),
+    "measured_norm_l2": ("every_0.9s", "measured", "norm", "l2"),
+    "measured_norm_rms": ("every_0.9s", "measured", "norm", "rms"),
+    "true_norm_rms_every_step": ("every_step", "true", "norm", "rms"),
+    "tau_norm_rms": ("control_input_norm", "rms"),
+    "tau_norm_max": ("control_input_norm", "max"),
+}
+STATUS_OK, STATUS_FAILED = "ok", "failed"
+BASE_COLUMNS = ("key", "study", "system", "scenario", "stop_time", "step", "seed")
+TAIL_COLUMNS = ("status", "error", "wall_time_s", "finished_utc", "host")
+NON_TTY_PROGRESS_INTERVAL_S = 10.0
+TTY_PROGRESS_INTERVAL_S = 0.25
+
+
+# -- one run ---------------------------------------------------------------------------------
+_systems = threading.local()    # per thread (Dask threads share a process): path -> SspSystem
+
+
+def _system(path: str):
+    from orchestration.ssp_master import SspSystem
+    cache = getattr(_systems, "open", None)
+    if cache is None:
+        cache = _systems.open = {}
+    stamp = os.stat(path).st_mtime_ns if os.path.isfile(path) else None
+    cached = cache.get(path)
+    if cached is None or cached[0] != stamp:
+        if cached is not None:
+            cached[1].close()
+        cache[path] = (stamp, SspSystem(path))
+    return cache[path][1]
+
+
+def metric_values(metrics: dict) -> dict[str, float]:
+    values = {}
+    for name, where in METRIC_COLUMNS.items():
+        if where[0] == "control_input_norm":
+            values[name] = metrics["control_input_norm"][where[1]]
+        else:
+            sampling, kind, series, statistic = where
+            values[name] = metrics["samplings"][sampling][kind][series][statistic]
+    return values
+
+
+def _one_line(error: BaseException) -> str:
+    text = " ".join(str(error).split()) or type(error).__name__
+    return text if len(text) < 400 else text[:397] + "..."
+
+
+def failed_record(spec: dict, error: str, wall_time: float = 0.0) -> dict:
+    return {"key": spec["key"], "status": STATUS_FAILED, "error": error,
+            "wall_time_s": wall_time, "host": socket.gethostname(), "metrics": {},
+            "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+
+
+def execute_run(spec: dict) -> dict:
+    """Run one study point through the SSP master and compute its metrics. Never raises for
+    a failing run: returns {"key", "status": "ok"|"failed", "error", "wall_time_s", "host",
+    "finished_utc", "metrics": {name: value}}."""
+    from orchestration.metrics import controller_metrics
+    started = time.perf_counter()
+    try:
+        system = _system(spec["ssp"])
+        result = system.simulate(parameter_set=spec["scenario"],
+                                 parameters=dict(spec["overrides"]),
+                                 stop_time=spec["stop_time"], step_size=spec["step"],
+                                 progress=False)
+        values = metric_values(controller_metrics(result))
+        bad = [name for name, value in values.items() if not math.isfinite(value)]
+        if bad:
+            raise ValueError(f"metric {bad[0]} is not finite: the run diverged")
+    except Exception as error:  # a failing run is a result, not the end of the study
+        return failed_record(spec, f"{type(error).__name__}: {_one_line(error)}",
+                             time.perf_counter() - started)
+    return {"key": spec["key"], "status": STATUS_OK, "error": "",
+            "wall_time_s": time.perf_counter() - started, "host": socket.gethostname(),
+            "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "metrics": values}
+
+
+# -- runs.csv --------------------------------------------------------------------------------
+def _cell(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def row_of(spec: dict, record: dict, axis_names: Sequence[str]) -> dict[str, str]:
+    row = {"key": spec["key"], "study": spec["study"], "system": spec["system"],
+           "scenario": spec["scenario"], "stop_time": spec["stop_time"],
+           "step": spec["step"], "seed": spec["seed"]}
+    row.update({f"axis:{name}": value for name, value in spec["axes"]})
+    row.update({path: value for path, value in spec["overrides"]})
+    row.update({name: record.get(name) for name in TAIL_COLUMNS})
+    row.update(record.get("metrics", {}))
+    return {k: _cell(v) for k, v in row.items()}
+
+
+class RunTable:
+    """runs.csv: one row per finished run, the latest row of a key counts. Opening it drops
+    a torn last line (an interrupted write) and keeps every complete row."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.header: list[str] = []
+        self.rows: dict[str, dict[str, str]] = {}
+        self.ignored = 0
+        if self.path.exists():
+            self._read()
+
+    def _read(self) -> None:
+        data = self.path.read_bytes()
+        if data and not data.endswith(b"\n"):
+            cut = data.rfind(b"\n") + 1
+            self.ignored += 1
+            with open(self.path, "r+b") as stream:
+                stream.truncate(cut)
+            data = data[:cut]
+        lines = list(csv.reader(io.StringIO(data.decode("utf-8", errors="replace"))))
+        if not lines:
+            return
+        self.header = lines[0]
+        for line in lines[1:]:
+            if len(line) != len(self.header) or not line[0]:
+                self.ignored += 1
+                continue
+            row = dict(zip(self.header, line))
+            self.rows[row["key"]] = row
+
+    def finished_keys(self, include_failed: bool = True) -> set[str]:
+        return {k for k, r in self.rows.items()
+                if r.get("status") == STATUS_OK or include_failed and r.get("status") == STATUS_FAILED}
+
+    def ensure_columns(self, columns: Sequence[str]) -> None:
+        """Make the file's header hold `columns` (rewriting the file once if it lacks some)."""
+        missing = [c for c in columns if c not in self.header]
+        if not missing and self.path.exists():
+            return
+        from orchestration.report import write_text_atomic
+        self.header = self.header + missing
+        stream = io.StringIO()
+        writer = csv.DictWriter(stream, self.header, restval="", lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(self.rows.values())
+        write_text_atomic(self.path, stream.getvalue())
+
+    def append(self, row: dict[str, str]) -> None:
+        """Write one row and push it to the disk before returning."""
+        self.ensure_columns(list(row))
+        stream = io.StringIO()
+        csv.DictWriter(stream, self.header, restval="", lineterminator="\n").writerow(row)
+        with open(self.path, "a", encoding="utf-8", newline="") as out:
+            out.write(stream.getvalue())
+            out.flush()
+            os.fsync(out.fileno())
+        self.rows[row["key"]] = row
+
+
+# -- progress --------------------------------------------------------------------------------
+class Progress:
+    """done/running/failed/total and the time left, on stderr: one line redrawn with \\r on a
+    terminal, a line every NON_TTY_PROGRESS_INTERVAL_S otherwise; nothing when quiet."""
+
+    def __init__(self, total: int, quiet: bool, stream=None):
+        self.total, self.quiet = total, quiet
+        self.stream = stream or sys.stderr
+        self.tty = self.stream.isatty()
+        self.done = self.failed = self.running = 0
+        self.started = time.monotonic()
+        self.shown = 0.0
+
+    def update(self, done: int, running: int, failed: int, force: bool = False) -> None:
+        self.done, self.running, self.failed = done, running, failed
+        if self.quiet:
+            return
+        now = time.monotonic()
+        interval = TTY_PROGRESS_INTERVAL_S if self.tty else NON_TTY_PROGRESS_INTERVAL_S
+        if not force and now - self.shown < interval:
+            return
+        self.shown = now
+        line = self.line(now)
+        if self.tty:
+            print(f"\r{line}\x1b[K", end="", file=self.stream, flush=True)
+        else:
+            print(line, file=self.stream, flush=True)
+
+    def line(self, now: float | None = None) -> str:
+        elapsed = (now or time.monotonic()) - self.started
+        width = 24
+        filled = int(width * self.done / self.total) if self.total else width
+        bar = "#" * filled + "-" * (width - filled)
+        left = self.total - self.done
+        if self.done and left:
+            eta = f"{_duration(elapsed / self.done * left)} left"
+        elif not left:
+            eta = f"finished in {_duration(elapsed)}"
+        else:
+            eta = "time left: after the first run"
+        return (f"[sweep] [{bar}] {self.done}/{self.total} done, {self.running} running, "
+                f"{self.failed} failed, {eta}")
+
+    def close(self) -> None:
+        if not self.quiet:
+            if self.tty:
+                print(f"\r{self.line()}\x1b[K", file=self.stream, flush=True)
+            else:
+                print(self.line(), file=self.stream, flush=True)
+
+
+def _duration(seconds: float) -> str:
+    seconds = int(round(seconds))
+    if seconds < 60:
+        return f"{seconds} s"
+    if seconds < 3600:
+        return f"{seconds // 60} min {seconds % 60:02d} s"
+    return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min"
+
+
+# -- local worker processes ------------------------------------------------------------------
+def _frame(obj) -> bytes:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    return struct.pack(">Q", len(data)) + data
+
+
+def _read_exact(stream, n: int) -> bytes | None:
+    chunks, left = [], n
+    while left:
+        chunk = stream.read(left)
+        if not chunk:
+            return None
+        chunks.append(chunk)
+        left -= len(chunk)
+    return b"".join(chunks)
+
+
+def _read_frame(stream):
+    header = _read_exact(stream, 8)
+    if header is None:
+        return None
+    data = _read_exact(stream, struct.unpack(">Q", header)[0])
+    return None if data is None else pickle.loads(data)
+
+
+def worker_main() -> int:
+    """A local worker: reads specs from stdin, writes records to its original stdout; what
+    the FMUs or the master print goes to stderr."""
+    protocol = os.fdopen(os.dup(1), "wb")
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    source = sys.stdin.buffer
+    while True:
+        spec = _read_frame(source)
+        if spec is None:
+            return 0
+        protocol.write(_frame(execute_run(spec)))
+        protocol.flush()
+
+
+def _exit_description(code: int | None) -> str:
+    if code is None:
+        return "an unknown status"
+    if code < 0:
+        import signal
+        try:
+            return f"signal {signal.Signals(-code).name}"
+        except ValueError:
+            return f"signal {-code}"
+    return f"exit code {code}"
+
+
+class _Worker:
+    def __init__(self, timeout: float | None):
+        self.timeout, self.process = timeout, None
+
+    def _start(self) -> None:
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (str(PROJECT_ROOT),
+                                                        env.get("PYTHONPATH")) if p)
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "orchestration.sweep_exec", "--worker"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, cwd=PROJECT_ROOT, env=env,
+            start_new_session=True)
+
+    def run(self, spec: dict) -> dict:
+        if self.process is None or self.process.poll() is not None:
+            self._start()
+        started = time.perf_counter()
+        try:
+            self.process.stdin.write(_frame(spec))
+            self.process.stdin.flush()
+            if self.timeout is not None:
+                readable, _, _ = select.select([self.process.stdout], [], [], self.timeout)
+                if not readable:
+                    self.kill()
+                    return failed_record(spec, f"timed out after {self.timeout:g} s (the "
+                                               "worker process was killed)",
+                                         time.perf_counter() - started)
+            record = _read_frame(self.process.stdout)
+        except (BrokenPipeError, OSError, pickle.UnpicklingError, EOFError):
+            record = None
+        if record is None:
+            if self.process is None:  # killed by the executor (interrupt or timeout)
+                return failed_record(spec, "the worker process was stopped")
+            code = self.process.wait()
+            self.process = None
+            return failed_record(spec, f"the worker process died during the run "
+                                       f"({_exit_description(code)})",
+                                 time.perf_counter() - started)
+        return record
+
+    def kill(self) -> None:
+        if self.process is not None:
+            if self.process.poll() is None:
+                self.process.kill()
+            self.process.wait()
+            self.process = None
+
+    def close(self) -> None:
+        if self.process is not None:
+            try:
+                self.process.stdin.close()
+                self.process.wait(timeout=10)
+            except (OSError, subprocess.TimeoutExpired):
+                pass
+            self.kill()
+
+
+class LocalExecutor:
+    """`jobs` worker processes on this machine (default: every core)."""
+
+    def __init__(self, jobs: int | None = None, timeout: float | None = None):
+        self.jobs = jobs or os.cpu_count() or 1
+        self.timeout = timeout
+        self.description = f"{self.jobs} local worker process{'es' if self.jobs > 1 else ''}"
+
+    def run(self, specs: Sequence[dict]) -> Iterator[tuple[str, dict | None, dict | None]]:
+        """Yields ("start", spec, None), ("done", spec, record) and ("tick", None, None) at
+        least twice a second. Closing the generator (or an exception in the consumer) kills
+        the workers; runs in flight are not reported."""
+        tasks: queue.Queue = queue.Queue()
+        for spec in specs:
+            tasks.put(spec)
+        events: queue.Queue = queue.Queue()
+        stop = threading.Event()
+        workers = [_Worker(self.timeout) for _ in range(min(self.jobs, len(specs)))]
+
+        def serve(worker: _Worker) -> None:
+            try:
+                while not stop.is_set():
+                    try:
+                        spec = tasks.get_nowait()
+                    except queue.Empty:
+                        return
+                    events.put(("start", spec, None))
+                    record = worker.run(spec)
+                    if stop.is_set():
+                        return
+                    events.put(("done", spec, record))
+            except BaseException:  # a bug here must not hang the study: report, end
+                events.put(("error", None, traceback.format_exc()))
+            finally:
+                if not stop.is_set():
+                    worker.close()
+                events.put(("exit", None, None))
+
+        threads = [threading.Thread(target=serve, args=(w,), daemon=True) for w in workers]
+        for thread in threads:
+            thread.start()
+        alive = len(threads)
+        try:
+            while alive:
+                try:
+                    event = events.get(timeout=0.5)
+                except queue.Empty:
+                    yield ("tick", None, None)
+                    continue
+                if event[0] == "exit":
+                    alive -= 1
+                elif event[0] == "error":
+                    raise RuntimeError(f"local executor failed: {event[2]}")
+                else:
+                    yield event
+        finally:
+            stop.set()
+            for worker in workers:
+                worker.kill()
+
+
+# -- Dask ------------------------------------------------------------------------------------
+class DaskExecutor:
+    """Runs on the Dask distributed scheduler at `address` (tcp://host:port)."""
+
+    def __init__(self, address: str, ssp_paths: Sequence[str]):
+        from distributed import Client
+        from orchestration.cli import UsageError
+        try:
+            self.client = Client(address, timeout="15s")
+        except (OSError, TimeoutError, ValueError) as error:
+            raise UsageError(f"cannot connect to the Dask scheduler at {address}: "
+                             f"{_one_line(error)}") from None
+        try:
+            self.client.run(exec, "import orchestration.sweep_exec, fmpy")
+        except Exception as error:
+            self.client.close()
+            raise UsageError(f"the Dask workers of {address} cannot import this project "
+                             f"({_one_line(error)}): start them with PYTHONPATH={PROJECT_ROOT} "
+                             "in an environment with the pinned dependencies") from None
+        for path in dict.fromkeys(ssp_paths):
+            seen = self.client.run(os.path.exists, path)
+            if not seen or not all(seen.values()):
+                self.client.close()
+                raise UsageError(f"{path} is not visible to every Dask worker of {address} "
+                                 "(use a folder all workers share, at the same path)")
+        threads = sum(self.client.nthreads().values())
+        self.threads = max(1, threads)
+        self.description = f"Dask scheduler {address} ({threads} worker threads)"
+
+    def run(self, specs: Sequence[dict]) -> Iterator[tuple[str, dict | None, dict | None]]:
+        from distributed import wait
+        futures = {self.client.submit(execute_run, spec, key=f"auvms-run-{spec['key']}",
+                                      pure=False, retries=0): spec for spec in specs}
+        pending = set(futures)
+        try:
+            while pending:
+                try:
+                    done, _ = wait(list(pending), timeout=0.5, return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    done = set()
+                for future in done:
+                    pending.discard(future)
+                    spec = futures[future]
+                    try:
+                        record = future.result()
+                    except Exception as error:  # a worker died (KilledWorker) or similar
+                        record = failed_record(spec, f"the Dask task failed: "
+                                                     f"{type(error).__name__}: "
+                                                     f"{_one_line(error)}")
+                    yield ("done", spec, record)
+                yield ("running", None, {"running": min(self.threads, len(pending))})
+        finally:
+            if pending:
+                self.client.cancel(list(pending))
+
+    def close(self) -> None:
+        self.client.close()
+
+
+# -- a study ---------------------------------------------------------------------------------
+def run_study(study, specs, *, jobs=None, scheduler=None, retry_failed=False, timeout=None,
+              quiet=False, metric="true_norm_l2", report=None) -> int:
+    """Run the runs of `specs` not yet in the study's runs.csv, recording each as it
+    finishes, then write the study's summary and figures (with `report`, the
+    orchestration.sweep_report module)."""
+    folder = study.folder
+    folder.mkdir(parents=True, exist_ok=True)
+    table = RunTable(folder / "runs.csv")
+    finished = table.finished_keys(include_failed=not retry_failed)
+    todo = [s.as_dict() for s in specs if s.key not in finished]
+    skipped = len(specs) - len(todo)
+    previously_failed = sum(1 for s in specs if s.key in table.rows
+                            and table.rows[s.key].get("status") == STATUS_FAILED)
+
+    def say(text: str) -> None:
+        if not quiet:
+            print(f"[sweep] {text}", file=sys.stderr, flush=True)
+    executor = None
+    if todo:
+        executor = DaskExecutor(scheduler, [s["ssp"] for s in todo]) if scheduler \
+            else LocalExecutor(jobs, timeout)
+    say(f"study '{study.name}': {len(specs)} runs; {skipped} already in "
+        f"{table.path} (skipped{', of which ' + str(previously_failed) + ' failed' if previously_failed and not retry_failed else ''}); "
+        f"{len(todo)} to run" + (f" on {executor.description}" if executor else ""))
+    if table.ignored:
+        say(f"ignored {table.ignored} incomplete line(s) of runs.csv (an interrupted write)")
+    if study.scenario == "nominal" and study.seeds and len(study.seeds) > 1:
+        say("note: the nominal scenario has no sensor noise, so every seed gives the same run")
+    axis_names = [a.name for a in study.axes]
+    progress = Progress(len(todo), quiet)
+    done = failed = running = 0
+    interrupted = False
+    try:
+        if todo:
+            table.ensure_columns(list(row_of(todo[0], {"metrics": dict.fromkeys(
+                METRIC_COLUMNS)}, axis_names)))
+            events = executor.run(todo)
+            try:
+                for kind, spec, record in events:
+                    if kind == "start":
+                        running += 1
+                    elif kind == "running":
+                        running = record["running"]
+                    elif kind == "done":
+                        table.append(row_of(spec, record, axis_names))
+                        done += 1
+                        running = max(0, running - 1) if not scheduler else running
+                        failed += record["status"] != STATUS_OK
+                        progress.update(done, running, failed, force=progress.tty)
+                        continue
+                    progress.update(done, running, failed)
+            finally:
+                events.close()
+            progress.close()
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if isinstance(executor, DaskExecutor):
+            executor.close()
+    if interrupted:
+        if not quiet:
+            print(file=sys.stderr)
+        print(f"error: interrupted: {done} runs of this session are recorded in "
+              f"{table.path}; run the same command again to resume", file=sys.stderr)
+        return 130
+    written = report.write_report(study, specs, table, folder, metric) if report else []
+    summary = next((p for p in written if p.name == "summary.md"), folder)
+    ok_total = sum(1 for s in specs if table.rows.get(s.key, {}).get("status") == STATUS_OK)
+    print(f"{summary}: {done} runs executed ({failed} failed), {skipped} skipped as already "
+          f"done; {ok_total}/{len(specs)} runs of the study succeeded")
+    return 0
+
+
+if __name__ == "__main__" and sys.argv[1:] == ["--worker"]:
+    sys.exit(worker_main())
