@@ -61,7 +61,8 @@ def aggregate(study, specs, table, metric: str) -> list[dict]:
     groups: dict[tuple, dict] = {}
     for spec in specs:
         axes = dict(spec.axes)
-        others = tuple((n, v) for n, v in spec.axes if n != xa.name)
+        varied = {a.name for a in study.axes if len(a.values) > 1}
+        others = tuple((n, v) for n, v in spec.axes if n != xa.name and n in varied)
         group = groups.setdefault((spec.system, others, axes[xa.name]), {
             "system": spec.system, "others": others, "x": axes[xa.name], "axes": axes,
             "runs": 0, "ok": 0, "failed": 0, "values": {m: [] for m in METRIC_COLUMNS},
