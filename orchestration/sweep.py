@@ -248,19 +248,37 @@ class RunSpec:
     axes: tuple                 # ((axis name, value), ...)
     seed: int | None
     overrides: tuple            # ((SSP path, value), ...), sorted by path
+    digest: str = ""            # ssp_digest of the system
 
     def as_dict(self) -> dict:
         return {"key": self.key, "study": self.study, "system": self.system, "ssp": self.ssp,
+                "ssp_digest": self.digest,
                 "scenario": self.scenario, "stop_time": self.stop_time, "step": self.step,
                 "axes": list(self.axes), "seed": self.seed, "overrides": list(self.overrides)}
 
 
+def ssp_digest(path: str | Path) -> str:
+    """SHA-256 of an .ssp archive's bytes (of every file's relative path and bytes, for an
+    unpacked folder): a rebuilt FMU is a different system, whose runs are new runs."""
+    path = Path(path)
+    digest = hashlib.sha256()
+    files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else [path]
+    for file in files:
+        if path.is_dir():
+            digest.update(str(file.relative_to(path)).encode() + b"\0")
+        with open(file, "rb") as stream:
+            for block in iter(lambda: stream.read(1 << 20), b""):
+                digest.update(block)
+    return digest.hexdigest()
+
+
 def run_key(system: str, ssp: str, scenario: str, stop_time: float, step: float,
-            overrides: Mapping[str, object]) -> str:
-    """Hash of what determines a run's result: the system (name and archive file name, not
-    its folder, so a moved checkout resumes), scenario, stop time, step and every parameter
-    override including the seed. Values are normalized by their FMU type beforehand."""
-    document = {"v": KEY_VERSION, "system": system, "ssp": Path(ssp).name,
+            overrides: Mapping[str, object], digest: str = "") -> str:
+    """Hash of what determines a run's result: the system (its name, its archive's file name
+    and content digest, not its folder, so a moved checkout resumes), scenario, stop time,
+    step and every parameter override including the seed. Values are normalized by their FMU
+    type beforehand."""
+    document = {"v": KEY_VERSION, "system": system, "ssp": Path(ssp).name, "digest": digest,
                 "scenario": scenario, "stop_time": repr(float(stop_time)),
                 "step": repr(float(step)),
                 "parameters": {k: repr(v) for k, v in sorted(overrides.items())}}
@@ -395,6 +413,7 @@ def expand(study: Study) -> list[RunSpec]:
     points = study.points()
     for system_name, path in study.systems.items():
         with SspSystem(path) as system:
+            digest = ssp_digest(path)
             system.parameter_values(study.scenario)     # SspError for an unknown set
             stop = system.stop_time if study.stop_time is None else study.stop_time
             step = system.step_size if study.step is None else study.step
@@ -425,11 +444,12 @@ def expand(study: Study) -> list[RunSpec]:
                     values = dict(overrides)
                     if seed is not None:
                         values[SEED_PATH] = typed(SEED_PATH, seed)
-                    key = run_key(system_name, str(path), study.scenario, stop, step, values)
+                    key = run_key(system_name, str(path), study.scenario, stop, step, values,
+                                  digest)
                     specs.append(RunSpec(key, study.name, system_name, str(path),
                                          study.scenario, float(stop), float(step),
                                          tuple(zip((a.name for a in study.axes), point)),
-                                         seed, tuple(sorted(values.items()))))
+                                         seed, tuple(sorted(values.items())), digest))
     keys = [s.key for s in specs]
     if len(set(keys)) != len(keys):
         raise UsageError("two runs of the study have the same parameters (a value repeats)")

@@ -58,7 +58,6 @@ METRIC_COLUMNS = {
     "tau_norm_max": ("control_input_norm", "max"),
 }
 STATUS_OK, STATUS_FAILED = "ok", "failed"
-BASE_COLUMNS = ("key", "study", "system", "scenario", "stop_time", "step", "seed")
 TAIL_COLUMNS = ("status", "error", "wall_time_s", "finished_utc", "host")
 NON_TTY_PROGRESS_INTERVAL_S = 10.0
 TTY_PROGRESS_INTERVAL_S = 0.25
@@ -143,7 +142,8 @@ def _cell(value) -> str:
 def row_of(spec: dict, record: dict, axis_names: Sequence[str]) -> dict[str, str]:
     row = {"key": spec["key"], "study": spec["study"], "system": spec["system"],
            "scenario": spec["scenario"], "stop_time": spec["stop_time"],
-           "step": spec["step"], "seed": spec["seed"]}
+           "step": spec["step"], "seed": spec["seed"],
+           "ssp_digest": spec.get("ssp_digest", "")[:16]}
     row.update({f"axis:{name}": value for name, value in spec["axes"]})
     row.update({path: value for path, value in spec["overrides"]})
     row.update({name: record.get(name) for name in TAIL_COLUMNS})

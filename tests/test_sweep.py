@@ -62,6 +62,20 @@ def test_keys_are_stable_and_cover_every_setting():
         assert sweep.run_key(*changed, {"controller.Kc": 5.0, "plant.noise_seed": 1}) != base
     assert sweep.run_key("rsiflc", "auvms_rsiflc.ssp", "paper", 180.0, 0.01,
                          {"controller.Kc": 5.0, "plant.noise_seed": 2}) != base
+    assert sweep.run_key("rsiflc", "auvms_rsiflc.ssp", "paper", 180.0, 0.01,
+                         {"controller.Kc": 5.0, "plant.noise_seed": 1}, "rebuilt") != base
+
+
+def test_a_rebuilt_system_is_a_new_system(tmp_path):
+    import shutil
+    copy = tmp_path / "auvms_rsiflc.ssp"
+    shutil.copy(ssp_path("rsiflc"), copy)
+    _, before = _study("--ssp", str(copy), "--param", "controller.Kc=5")
+    assert before[0].digest == sweep.ssp_digest(ssp_path("rsiflc"))
+    with open(copy, "ab") as stream:        # a zip still readable, with other bytes
+        stream.write(b"\0")
+    _, after = _study("--ssp", str(copy), "--param", "controller.Kc=5")
+    assert after[0].key != before[0].key
 
 
 def _study(*args):
