@@ -12,7 +12,7 @@ process share its embedded interpreter, and repeated instantiation is supported.
 
 Dask: `execute_run` is submitted once per run (pure=False, retries=0) to the scheduler's
 workers, which must import this project (start them with PYTHONPATH=<project root>, from an
-environment with the pinned dependencies) and see the .ssp files at the same paths (a shared
+environment with the pinned dependencies; the scheduler needs neither) and see the .ssp files at the same paths (a shared
 folder); both are checked before the first run. Runs are deterministic (seeded), so both
 executors give the same metrics bit for bit.
 """
@@ -442,6 +442,9 @@ class LocalExecutor:
 
 
 # -- Dask ------------------------------------------------------------------------------------
+REMOTE_CALL = "__import__('orchestration.sweep_exec', fromlist=['_']).execute_run(spec)"
+
+
 class DaskExecutor:
     """Runs on the Dask distributed scheduler at `address` (tcp://host:port)."""
 
@@ -472,8 +475,12 @@ class DaskExecutor:
 
     def run(self, specs: Sequence[dict]) -> Iterator[tuple[str, dict | None, dict | None]]:
         from distributed import wait
-        futures = {self.client.submit(execute_run, spec, key=f"auvms-run-{spec['key']}",
-                                      pure=False, retries=0): spec for spec in specs}
+        # The task is eval of REMOTE_CALL: the scheduler deserializes every task, and a
+        # reference to execute_run would make it import this project too; builtins.eval and
+        # a string need nothing there. Only the workers import orchestration.sweep_exec.
+        futures = {self.client.submit(eval, REMOTE_CALL, {"spec": spec},
+                                      key=f"auvms-run-{spec['key']}", pure=False,
+                                      retries=0): spec for spec in specs}
         pending = set(futures)
         try:
             while pending:
@@ -505,34 +512,65 @@ def run_study(study, specs, *, jobs=None, scheduler=None, retry_failed=False, ti
               quiet=False, metric="true_norm_l2", report=None) -> int:
     """Run the runs of `specs` not yet in the study's runs.csv, recording each as it
     finishes, then write the study's summary and figures (with `report`, the
-    orchestration.sweep_report module)."""
+    orchestration.sweep_report module). Returns the exit code (0, or 130 if interrupted)."""
     folder = study.folder
-    folder.mkdir(parents=True, exist_ok=True)
+    # Connecting to a cluster is checked before anything is written.
+    executor = DaskExecutor(scheduler, [s.ssp for s in specs]) if scheduler else None
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        lock = _lock(folder)
+        try:
+            if executor is None:
+                executor = LocalExecutor(jobs, timeout)
+            return _run(study, specs, executor, retry_failed, quiet, metric, report)
+        finally:
+            lock.close()
+    finally:
+        if isinstance(executor, DaskExecutor):
+            executor.close()
+
+
+def _lock(folder: Path):
+    """An exclusive lock on the study folder, held while the sweep runs (and released if the
+    process dies): two sweeps appending to one runs.csv would repeat runs."""
+    import fcntl
+    from orchestration.cli import UsageError
+    stream = open(folder / ".lock", "a+")
+    try:
+        fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        stream.close()
+        raise UsageError(f"{folder} is in use by another sweep (let it finish or stop it, "
+                         "then rerun to resume)") from None
+    return stream
+
+
+def _say(quiet: bool, text: str) -> None:
+    if not quiet:
+        print(f"[sweep] {text}", file=sys.stderr, flush=True)
+
+
+def _run(study, specs, executor, retry_failed, quiet, metric, report) -> int:
+    folder = study.folder
     table = RunTable(folder / "runs.csv")
     finished = table.finished_keys(include_failed=not retry_failed)
     todo = [s.as_dict() for s in specs if s.key not in finished]
     skipped = len(specs) - len(todo)
-    previously_failed = sum(1 for s in specs if s.key in table.rows
-                            and table.rows[s.key].get("status") == STATUS_FAILED)
-
-    def say(text: str) -> None:
-        if not quiet:
-            print(f"[sweep] {text}", file=sys.stderr, flush=True)
-    executor = None
-    if todo:
-        executor = DaskExecutor(scheduler, [s["ssp"] for s in todo]) if scheduler \
-            else LocalExecutor(jobs, timeout)
-    say(f"study '{study.name}': {len(specs)} runs; {skipped} already in "
-        f"{table.path} (skipped{', of which ' + str(previously_failed) + ' failed' if previously_failed and not retry_failed else ''}); "
-        f"{len(todo)} to run" + (f" on {executor.description}" if executor else ""))
+    failed_before = sum(1 for s in specs if s.key in finished
+                        and table.rows[s.key].get("status") == STATUS_FAILED)
+    _say(quiet, f"study '{study.name}': {len(specs)} runs; {skipped} already in {table.path} "
+         f"(skipped" + (f"; {failed_before} of them failed, --retry-failed reruns those"
+                        if failed_before else "") + f"); {len(todo)} to run"
+         + (f" on {executor.description}" if todo else ""))
     if table.ignored:
-        say(f"ignored {table.ignored} incomplete line(s) of runs.csv (an interrupted write)")
+        _say(quiet, f"ignored {table.ignored} incomplete line(s) of runs.csv (an interrupted "
+                    "write)")
     if study.scenario == "nominal" and study.seeds and len(study.seeds) > 1:
-        say("note: the nominal scenario has no sensor noise, so every seed gives the same run")
+        _say(quiet, "note: the nominal scenario has no sensor noise: every seed gives the "
+                    "same run")
     axis_names = [a.name for a in study.axes]
     progress = Progress(len(todo), quiet)
     done = failed = running = 0
-    interrupted = False
     try:
         if todo:
             table.ensure_columns(list(row_of(todo[0], {"metrics": dict.fromkeys(
@@ -547,7 +585,8 @@ def run_study(study, specs, *, jobs=None, scheduler=None, retry_failed=False, ti
                     elif kind == "done":
                         table.append(row_of(spec, record, axis_names))
                         done += 1
-                        running = max(0, running - 1) if not scheduler else running
+                        if isinstance(executor, LocalExecutor):
+                            running = max(0, running - 1)
                         failed += record["status"] != STATUS_OK
                         progress.update(done, running, failed, force=progress.tty)
                         continue
@@ -556,11 +595,6 @@ def run_study(study, specs, *, jobs=None, scheduler=None, retry_failed=False, ti
                 events.close()
             progress.close()
     except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        if isinstance(executor, DaskExecutor):
-            executor.close()
-    if interrupted:
         if not quiet:
             print(file=sys.stderr)
         print(f"error: interrupted: {done} runs of this session are recorded in "
