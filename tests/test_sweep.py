@@ -241,3 +241,16 @@ def test_sweep_help_documents_the_options(capsys):
                    "--stop-time", "lin:START:STOP:COUNT"):
         assert option in text
     assert ssp_path("rsiflc").exists()
+
+
+def test_a_study_folder_runs_one_sweep_at_a_time(tmp_path, capsys):
+    out = tmp_path / "study"
+    out.mkdir()
+    held = sweep_exec._lock(out)
+    try:
+        code, _, stderr = sweep_main(capsys, "--param", "controller.Kc=1", "--stop-time", STOP,
+                                     "-o", out, "-q")
+    finally:
+        held.close()
+    assert code == 2 and "in use by another sweep" in stderr
+    assert not (out / "runs.csv").exists()
