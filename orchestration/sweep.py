@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestration.bootstrap import PROJECT_ROOT
-from orchestration.cli import CONTROLLERS, SCENARIOS, UsageError
+from orchestration.cli import CONTROLLERS, UsageError
 
 SEED_PATH = "plant.noise_seed"
 SWEEPS_DIR = PROJECT_ROOT / "results" / "sweeps"
