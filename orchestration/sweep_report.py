@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 
 from orchestration.figures import CONTROLLER_COLOURS, DPI
 from orchestration.metrics import CONTROLLER_LABELS
@@ -132,6 +133,9 @@ def figure(study, entries, metric: str) -> Figure:
         ax.set_xscale("log")
     if positive and max(positive) / min(positive) > 20:
         ax.set_yscale("log")
+        plain = FuncFormatter(lambda value, _: f"{value:g}")
+        ax.yaxis.set_major_formatter(plain)
+        ax.yaxis.set_minor_formatter(plain)
     ax.set_xlabel(xa.label)
     ax.set_ylabel(METRIC_LABELS.get(metric, metric))
     ax.grid(True, which="both", alpha=0.3)
@@ -166,6 +170,24 @@ def data_table(study, entries, metric: str) -> str:
     return "\n".join(out)
 
 
+def flat_span(line: list[dict]) -> tuple[float, float] | None:
+    """The widest run of consecutive swept values, around the best mean, whose means are all
+    within FLAT_RATIO x the best."""
+    points = sorted(((float(e["x"]), e["stats"]["mean"]) for e in line), key=lambda p: p[0])
+    finite = [i for i, (_, v) in enumerate(points) if math.isfinite(v)]
+    if not finite:
+        return None
+    best = min(finite, key=lambda i: points[i][1])
+    limit = FLAT_RATIO * points[best][1]
+    low = high = best
+    while low > 0 and math.isfinite(points[low - 1][1]) and points[low - 1][1] <= limit:
+        low -= 1
+    while high < len(points) - 1 and math.isfinite(points[high + 1][1]) and \
+            points[high + 1][1] <= limit:
+        high += 1
+    return points[low][0], points[high][0]
+
+
 def claim_check(study, entries) -> list[str]:
     """Sentences comparing each line with the preset's claim."""
     if study.preset is None:
@@ -187,6 +209,10 @@ def claim_check(study, entries) -> list[str]:
             "not flat: differs from the paper's claim"
         text = (f"- {label}: mean from {_g(min(inside))} to {_g(max(inside))} over the range, "
                 f"max/min = {_g(ratio)} ({verdict})")
+        span = flat_span(line)
+        if span and ratio > FLAT_RATIO:
+            text += (f"; within {FLAT_RATIO} x its best for {name} from {span[0]:g} to "
+                     f"{span[1]:g}")
         beyond = [(float(e["x"]), e["stats"]["mean"]) for e in line if float(e["x"]) > hi
                   and math.isfinite(e["stats"]["mean"])]
         if beyond and "beyond" in study.preset.claim:
