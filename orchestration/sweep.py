@@ -511,6 +511,9 @@ def command_sweep(args) -> int:
         raise UsageError("--jobs must be >= 1")
     if args.timeout is not None and not args.timeout > 0:
         raise UsageError("--timeout must be > 0")
+    if args.scheduler and (args.jobs is not None or args.timeout is not None):
+        raise UsageError("--jobs and --timeout apply to local execution, not to --scheduler "
+                         "(the cluster's workers set the parallelism)")
     specs = expand(study)
     if args.dry_run:
         for spec in specs:

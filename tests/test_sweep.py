@@ -118,6 +118,8 @@ def test_presets_run_counts_and_per_controller_mapping():
     ([], ["nothing to sweep"]),
     (["--param", "controller.Kc=1", "--metric", "speed"], ["unknown"]),
     (["--param", "controller.Kc=1", "--step", "0.07"], ["whole number of steps"]),
+    (["--param", "controller.Kc=1", "--scheduler", "tcp://127.0.0.1:1", "-j", "2"],
+     ["apply to local execution"]),
 ])
 def test_bad_input_is_one_line_exit_2_before_any_run(tmp_path, capsys, args, fragments):
     out = tmp_path / "study"
