@@ -89,7 +89,7 @@ class TaskControllerSlave(AuvmsSlave):
         controller = None
         if state is not None:
             controller = self._controller_from_parameters()
-            controller.set_state({name: np.array(value, float) for name, value in state.items()})
+            controller.set_state(state)
         self.controller = controller
 
     def step(self, current_time, step_size):

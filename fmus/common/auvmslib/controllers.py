@@ -9,6 +9,7 @@ diagonal (K I2), so the laws act per task axis; vectors are pairs (x, y).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -186,12 +187,18 @@ class TaskController:
         """The law's internal states (copies), for saving and restoring."""
         return {name: np.array(value, float) for name, value in self.law.state.items()}
 
-    def set_state(self, state: dict[str, np.ndarray]) -> None:
+    def set_state(self, state: Mapping[str, Sequence[float]]) -> None:
+        """Restore a get_state() (arrays or lists); raises ValueError if it does not fit."""
         expected = set(self.law.state)
         if set(state) != expected:
             raise ValueError(f"controller state must have exactly the entries {sorted(expected)}, "
                              f"got {sorted(state)}")
-        self.law.state = {name: tuple(float(v) for v in value) for name, value in state.items()}
+        restored = {name: tuple(float(v) for v in value) for name, value in state.items()}
+        for name, value in restored.items():
+            if len(value) != len(self.law.state[name]):
+                raise ValueError(f"controller state '{name}' must have "
+                                 f"{len(self.law.state[name])} entries, got {len(value)}")
+        self.law.state = restored
 
     def step(self, desired, measured, step: float) -> ControllerOutput:
         """Commands from the inputs at the start of a step (sequences of floats); advances

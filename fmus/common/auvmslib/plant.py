@@ -355,7 +355,7 @@ class AuvmsPlantModel:
         """Everything that evolves, as plain JSON-able values (copies): restore() on a model
         with the same parameters continues bit-identically from here."""
         return {"time": self.time, "state": self.state.tolist(),
-                "thrust_cmd": self.thrust_cmd.tolist(), "torque_cmd": self.torque_cmd.tolist(),
+                "thrust_cmd": list(self.thrust_cmd), "torque_cmd": list(self.torque_cmd),
                 "noise_rng": self.noise.rng.bit_generator.state,
                 "noise_sample_index": self.noise.sample_index,
                 "noise_value": self.noise.value.tolist()}
@@ -372,7 +372,8 @@ class AuvmsPlantModel:
         rng = np.random.Generator(np.random.PCG64())
         rng.bit_generator.state = snapshot["noise_rng"]
         self.time = float(snapshot["time"])
-        self.state, self.thrust_cmd, self.torque_cmd = (arrays["state"], arrays["thrust_cmd"],
-                                                        arrays["torque_cmd"])
+        self.state = arrays["state"]
+        self.thrust_cmd = arrays["thrust_cmd"].tolist()
+        self.torque_cmd = arrays["torque_cmd"].tolist()
         self.noise.rng, self.noise.value = rng, arrays["noise_value"]
         self.noise.sample_index = int(snapshot["noise_sample_index"])
