@@ -666,8 +666,8 @@ class _Run:
                 picked = [(i, s[2]) for i, (_, _, s) in enumerate(columns)
                           if s and s[0] == side and s[1] == kind]
                 if picked:
-                    self.gather.append((views[kind], np.array([c for c, _ in picked]),
-                                        np.array([e for _, e in picked])))
+                    self.gather.append((views[kind], _index([c for c, _ in picked]),
+                                        _index([e for _, e in picked])))
 
     @staticmethod
     def _buffers(entries_by_type):
@@ -834,6 +834,14 @@ class _Run:
         for index, (name, dtype, _) in enumerate(self.columns):
             result[name] = table[:, index].astype(dtype)
         return result
+
+
+def _index(positions: list[int]) -> slice | np.ndarray:
+    """A slice where the positions are consecutive (numpy copies a slice several times faster
+    than it gathers an index array), the index array otherwise."""
+    if positions == list(range(positions[0], positions[0] + len(positions))):
+        return slice(positions[0], positions[0] + len(positions))
+    return np.array(positions)
 
 
 def _moment(when: str | float) -> str:

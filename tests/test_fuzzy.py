@@ -12,6 +12,7 @@ scikit-fuzzy's own defuzz('centroid') integrates a piecewise-linear output set a
 represent singletons, and skfuzzy.control needs networkx (not a project dependency); hence
 the explicit aggregation and defuzzification above.
 """
+import math
 import timeit
 
 import numpy as np
@@ -68,6 +69,19 @@ def test_siflc_linear_between_breakpoints_scalar_and_array():
     np.testing.assert_allclose(values, [[-0.33 - 0.33 * (0.35 - 0.233) / 0.233,
                                          0.33 * 0.1 / 0.233],
                                         [0.66 + 0.33 * (0.6 - 0.466) / 0.234, 0.99]])
+
+
+def test_siflc_scalar_path_is_np_interp_bit_for_bit():
+    """Scalars take a plain-Python path (speed); it must be np.interp's arithmetic exactly,
+    at the breakpoints, next to them, in between and outside."""
+    rng = np.random.default_rng(3)
+    ds = np.concatenate([rng.uniform(-1.0, 1.0, 20000), SIFLC_TABLE_DS,
+                         np.nextafter(SIFLC_TABLE_DS, 1.0), np.nextafter(SIFLC_TABLE_DS, -1.0),
+                         [-5.0, 5.0, 0.0, -0.0, 1e-300]])
+    expected = np.interp(ds, SIFLC_TABLE_DS, SIFLC_TABLE_MINUS_U)
+    scalar = np.array([siflc_minus_u(float(value)) for value in ds])
+    assert np.array_equal(scalar, expected)
+    assert math.isnan(siflc_minus_u(math.nan))
 
 
 # -- CFLC ----------------------------------------------------------------------------------

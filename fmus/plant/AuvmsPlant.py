@@ -9,6 +9,10 @@ from auvmslib.parameters import ParameterError, PlantParameters
 from auvmslib.plant import MEASURED, AuvmsPlantModel, PlantSettings
 
 MEASURED_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s", "rad", "rad", "rad/s", "rad/s")
+THRUST_CMD = tuple(f"thrust_cmd_{i}" for i in range(1, 5))
+TAU_CMD = ("tau_cmd_1", "tau_cmd_2")
+MEASURED_OUTPUTS = tuple(f"{name}_m" for name in MEASURED)
+THRUST_OUTPUTS = tuple(f"thrust_{i}" for i in range(1, 5))
 MEASURED_MEANING = ("vehicle x", "vehicle y", "yaw", "surge velocity", "sway velocity",
                     "yaw rate", "joint 1 angle", "joint 2 angle", "joint 1 rate", "joint 2 rate")
 
@@ -72,20 +76,16 @@ class AuvmsPlant(AuvmsSlave):
 
     def step(self, current_time, step_size):
         v = self.values
-        self.model.set_commands([v[f"thrust_cmd_{i}"] for i in range(1, 5)],
-                                [v["tau_cmd_1"], v["tau_cmd_2"]])
+        self.model.set_commands([v[name] for name in THRUST_CMD], [v[name] for name in TAU_CMD])
         self.model.step(step_size)
         self._publish()
 
     def _publish(self):
         model, v = self.model, self.values
-        for name, measured, true in zip(MEASURED, model.measured().tolist(),
-                                        model.true_measured().tolist()):
-            v[f"{name}_m"] = measured
-            v[name] = true
-        (v["ee_x"], v["ee_y"]), (v["ee_vx"], v["ee_vy"]) = (a.tolist() for a in model.end_effector())
+        v.update(zip(MEASURED_OUTPUTS, model.measured_values()))
+        v.update(zip(MEASURED, model.true_measured().tolist()))
+        (v["ee_x"], v["ee_y"]), (v["ee_vx"], v["ee_vy"]) = model.end_effector()
         thrust, torque = model.actuator_outputs()
-        for i in range(4):
-            v[f"thrust_{i + 1}"] = float(thrust[i])
-        v["tau_1"], v["tau_2"] = float(torque[0]), float(torque[1])
+        v.update(zip(THRUST_OUTPUTS, thrust))
+        v["tau_1"], v["tau_2"] = torque
         v["kinetic_energy"] = model.kinetic_energy()

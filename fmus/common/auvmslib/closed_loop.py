@@ -17,10 +17,10 @@ from .plant import AuvmsPlantModel
 from .trajectory import Trajectory
 
 
-def desired_vector(trajectory: Trajectory, t: float) -> np.ndarray:
+def desired_vector(trajectory: Trajectory, t: float) -> list[float]:
     """(xd, yd, vxd, vyd, axd, ayd) at time t."""
     motion = trajectory.desired(t)
-    return np.concatenate((motion.position, motion.velocity, motion.acceleration))
+    return [*motion.position.tolist(), *motion.velocity.tolist(), *motion.acceleration.tolist()]
 
 
 def simulate(plant: AuvmsPlantModel, trajectory: Trajectory, controller: TaskController,
@@ -37,7 +37,8 @@ def simulate(plant: AuvmsPlantModel, trajectory: Trajectory, controller: TaskCon
     for k in range(n_steps + 1):
         # The time as a trajectory FMU computes it: the last communication point plus the step.
         t = 0.0 if k == 0 else (k - 1) * step + step
-        desired, measured = desired_vector(trajectory, t), plant.measured()
+        # Python floats, as the FMUs exchange them (numpy scalars would slow the controller).
+        desired, measured = desired_vector(trajectory, t), plant.measured_values()
         rows["desired"][k], rows["measured"][k] = desired, measured
         rows["true"][k] = plant.true_measured()
         rows["ee"][k] = plant.end_effector()[0]

@@ -144,8 +144,12 @@ class TaskSpaceController:
         m00, m01, m11 = a11 / det, -a01 / det, a00 / det
         m_mu = ((m00, m01), (m01, m11))
         h_mu = mat2_vec(m_mu, (_dot(jac_x, minv_n) - jdot_qd[0], _dot(jac_y, minv_n) - jdot_qd[1]))
-        jac_bar = (tuple(x * m00 + y * m01 for x, y in zip(minv_jx, minv_jy)),
-                   tuple(x * m01 + y * m11 for x, y in zip(minv_jx, minv_jy)))
+        x0, x1, x2, x3, x4 = minv_jx
+        y0, y1, y2, y3, y4 = minv_jy
+        jac_bar = ((x0 * m00 + y0 * m01, x1 * m00 + y1 * m01, x2 * m00 + y2 * m01,
+                    x3 * m00 + y3 * m01, x4 * m00 + y4 * m01),
+                   (x0 * m01 + y0 * m11, x1 * m01 + y1 * m11, x2 * m01 + y2 * m11,
+                    x3 * m01 + y3 * m11, x4 * m01 + y4 * m11))
         state = TaskState(q=q, qd=qd, mu=mu, mud=mud,
                           e=(desired[0] - mu[0], desired[1] - mu[1]),
                           edot=(desired[2] - mud[0], desired[3] - mud[1]),
@@ -156,14 +160,21 @@ class TaskSpaceController:
     def posture_force(self, desired, state: TaskState, terms: TaskTerms) -> tuple:
         """tau_0 = M qdd_0 + n towards the task-consistent reference configuration."""
         s = self.settings
-        q_ref = (desired[0] - self.rest_offset[0], desired[1] - self.rest_offset[1],
-                 s.rest_psi, s.rest_q1, s.rest_q2)
-        qd_ref = (desired[2], desired[3], 0.0, 0.0, 0.0)
-        qdd_ref = (desired[4], desired[5], 0.0, 0.0, 0.0)
         kp, kd = s.posture_kp, s.posture_kd
-        qdd_0 = [a + kp * (r - x) + kd * (rd - xd) for a, r, x, rd, xd in
-                 zip(qdd_ref, q_ref, state.q, qd_ref, state.qd)]
-        return tuple(m + n for m, n in zip(spd5.multiply(terms.mass, qdd_0), terms.bias))
+        # qdd_0 = qdd_ref + kp (q_ref - q) + kd (qd_ref - qd), with q_ref = (desired - rest
+        # offset, rest_psi, rest_q1, rest_q2), qd_ref = (vd, 0, 0, 0), qdd_ref = (ad, 0, 0, 0).
+        q0, q1, q2, q3, q4 = state.q
+        v0, v1, v2, v3, v4 = state.qd
+        qdd_0 = (desired[4] + kp * (desired[0] - self.rest_offset[0] - q0)
+                 + kd * (desired[2] - v0),
+                 desired[5] + kp * (desired[1] - self.rest_offset[1] - q1)
+                 + kd * (desired[3] - v1),
+                 0.0 + kp * (s.rest_psi - q2) + kd * (0.0 - v2),
+                 0.0 + kp * (s.rest_q1 - q3) + kd * (0.0 - v3),
+                 0.0 + kp * (s.rest_q2 - q4) + kd * (0.0 - v4))
+        m0, m1, m2, m3, m4 = spd5.multiply(terms.mass, qdd_0)
+        n0, n1, n2, n3, n4 = terms.bias
+        return m0 + n0, m1 + n1, m2 + n2, m3 + n3, m4 + n4
 
     def command(self, task_force, desired, state: TaskState, terms: TaskTerms) -> Command:
         """Generalized forces for the task force plus the null-space posture,
@@ -177,11 +188,11 @@ class TaskSpaceController:
         tau = [jx * f_x + jy * f_y + t for jx, jy, t in zip(jac_x, jac_y, tau_0)]
         psi = state.q[2]
         c, s = math.cos(psi), math.sin(psi)
-        wrench_body = (c * tau[0] + s * tau[1], -s * tau[0] + c * tau[1], tau[2])
+        x_b, y_b, n_b = c * tau[0] + s * tau[1], -s * tau[0] + c * tau[1], tau[2]
         p = self.params
-        return Command(thrust=tuple(_clip(row[0] * wrench_body[0] + row[1] * wrench_body[1]
-                                          + row[2] * wrench_body[2], p.thrust_max)
-                                    for row in self.B_pinv),
+        limit = p.thrust_max
+        return Command(thrust=tuple([_clip(b0 * x_b + b1 * y_b + b2 * n_b, limit)
+                                     for b0, b1, b2 in self.B_pinv]),
                        torque=(_clip(tau[3], p.torque_max), _clip(tau[4], p.torque_max)))
 
 

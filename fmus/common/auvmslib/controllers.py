@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .control import TaskState, mat2_vec
-from .fuzzy import cflc_output, siflc_u
+from .fuzzy import cflc_output, siflc_minus_u
 from .parameters import NONNEGATIVE, POSITIVE, param_field, validate_fields
 
 AXES = (0, 1)  # task axes x, y
@@ -56,20 +56,23 @@ class RsiflcLaw:
         scale = k.k1 / math.sqrt(1 + k.chi**2)
         # The augmented sliding variable (24) takes the place of edot + chi e in the signed
         # distance (19); normalized by k1, looked up in Table III, scaled back by k2.
-        sliding = [ts.edot[i] + 2 * lam * ts.e[i] + lam**2 * integral[i] for i in AXES]
-        u_siflc = [k.k2 * u for u in siflc_u([scale * s for s in sliding]).tolist()]
-        mudd_r = [ts.mudd_d[i] + 2 * lam * ts.edot[i] + lam**2 * ts.e[i] for i in AXES]
-        dist_hat = [upsilon[i] + gamma * ts.mud[i] for i in AXES]
+        e, edot, mud, h_mu = ts.e, ts.edot, ts.mud, ts.H
+        sliding = [edot[i] + 2 * lam * e[i] + lam**2 * integral[i] for i in AXES]
+        u_siflc = [-k.k2 * siflc_minus_u(scale * s) for s in sliding]
+        mudd_r = [ts.mudd_d[i] + 2 * lam * edot[i] + lam**2 * e[i] for i in AXES]
+        dist_hat = (upsilon[0] + gamma * mud[0], upsilon[1] + gamma * mud[1])
         inertial = mat2_vec(ts.M_mu, mudd_r)
-        force = tuple(inertial[i] - k.Kc * u_siflc[i] - dist_hat[i] + ts.H[i] for i in AXES)
+        force = (inertial[0] - k.Kc * u_siflc[0] - dist_hat[0] + h_mu[0],
+                 inertial[1] - k.Kc * u_siflc[1] - dist_hat[1] + h_mu[1])
         # d(upsilon)/dt = -Gamma M_mu^-1 (tau_ct + upsilon + Gamma mud - H) + M_mu^-1 U
-        estimator = mat2_vec(ts.M_mu_inv, [force[i] + dist_hat[i] - ts.H[i] for i in AXES])
+        estimator = mat2_vec(ts.M_mu_inv, (force[0] + dist_hat[0] - h_mu[0],
+                                           force[1] + dist_hat[1] - h_mu[1]))
         correction = mat2_vec(ts.M_mu_inv, u_siflc)
         self.state = {
-            "integral_e": tuple(integral[i] + step * ts.e[i] for i in AXES),
-            "upsilon": tuple(upsilon[i] + step * (-gamma * estimator[i] + correction[i])
-                             for i in AXES)}
-        return force, tuple(dist_hat)
+            "integral_e": (integral[0] + step * e[0], integral[1] + step * e[1]),
+            "upsilon": (upsilon[0] + step * (-gamma * estimator[0] + correction[0]),
+                        upsilon[1] + step * (-gamma * estimator[1] + correction[1]))}
+        return force, dist_hat
 
 
 @dataclass(frozen=True)

@@ -108,15 +108,16 @@ class SensorNoise:
         self.period, self.mean, self.std, self.enabled = period, mean, std, enabled
         self.rng = np.random.Generator(np.random.PCG64(seed))
         self.sample_index = -1
-        self.value = np.zeros(N_MEASURED)
+        self.value = (0.0,) * N_MEASURED  # Python floats: added to the sensed values
 
-    def at(self, t: float) -> np.ndarray:
+    def at(self, t: float) -> tuple:
         """The noise held at time t: that of sample floor(t / period)."""
         if not self.enabled:
             return self.value
         index = math.floor(t / self.period + 1e-9)
         while self.sample_index < index:
-            self.value = self.mean + self.std * self.rng.standard_normal(N_MEASURED)
+            self.value = tuple((self.mean + self.std
+                                * self.rng.standard_normal(N_MEASURED)).tolist())
             self.sample_index += 1
         return self.value
 
@@ -126,6 +127,10 @@ def measured_quantities(q, qd) -> list:
     c, s = math.cos(q[2]), math.sin(q[2])
     return [q[0], q[1], q[2], c * qd[0] + s * qd[1], -s * qd[0] + c * qd[1], qd[2],
             q[3], q[4], qd[3], qd[4]]
+
+
+def _concat(first: tuple, second: tuple) -> tuple:
+    return first + second
 
 
 def _saturated(values, limit: float, count: int) -> list[float]:
@@ -214,6 +219,17 @@ class AuvmsPlantModel:
         self.time = 0.0
         self.state = self.initial_state()
 
+    # The state lives in a list of Python floats: the integrator and the outputs work in
+    # scalar arithmetic, where numpy scalars would cost several times more per operation.
+    @property
+    def state(self) -> np.ndarray:
+        """The 26 integrated states (a copy; layout Q, QD, THRUST, TORQUE, SENSOR)."""
+        return np.array(self._x)
+
+    @state.setter
+    def state(self, value) -> None:
+        self._x = [float(v) for v in value]
+
     def initial_state(self) -> np.ndarray:
         s = self.settings
         q = np.array([s.x0, s.y0, s.psi0, s.q1_0, s.q2_0])
@@ -274,18 +290,17 @@ class AuvmsPlantModel:
         of 0.01 s and two of 0.005 s take the same sub-steps (bit-identical results)."""
         blocks = max(1, math.ceil(step / self.params.h_max - 1e-9))
         block = step / blocks
-        x = self.state.tolist()
+        x = self._x
         for _ in range(blocks):
             n = self._turn_substeps(x[QD], block)
             for _ in range(n):
                 x = self._rk4(x, block / n)
-        x = np.array(x)
-        if not np.isfinite(x).all():
-            bad = [STATE_NAMES[i] for i in np.flatnonzero(~np.isfinite(x))][:3]
+        if not all(map(math.isfinite, x)):
+            bad = [name for name, v in zip(STATE_NAMES, x) if not math.isfinite(v)][:3]
             raise SimulationError(f"the plant state became non-finite during the step from "
                                   f"t = {self.time:.6g} s to t = {self.time + step:.6g} s "
                                   f"(first bad entries: {', '.join(bad)})")
-        self.state = x
+        self._x = x
         self.time += step
 
     def _rk4(self, x: list, h: float) -> list:
@@ -296,7 +311,6 @@ class AuvmsPlantModel:
         state, the command or the sensed quantities at the four stages; only the mechanics
         needs the equations of motion at each stage."""
         p = self.params
-        q, qd = x[0:5], x[5:10]
         thrust, torque = self._actuator_outputs(x)
         thrust_lag, torque_lag = lag_rk4(p.T_thruster, h), lag_rk4(p.T_motor, h)
         # Actuator outputs at stage i: command - (command - output) * gaps[i]; linear in the
@@ -306,21 +320,32 @@ class AuvmsPlantModel:
         x_g, y_g, n_g = x_c - x_f, y_c - y_f, n_c - n_f
         (t1_c, t2_c), (t1, t2) = self.torque_cmd, torque
         t1_g, t2_g = t1_c - t1, t2_c - t2
+        gaps, torque_gaps = thrust_lag.gaps, torque_lag.gaps
+        accelerations = self._accelerations
+        # The stages written out on scalars: list comprehensions would cost more than the
+        # arithmetic they hold.
+        q0, q1, q2, q3, q4, v0, v1, v2, v3, v4 = x[0:10]
+        q, qd = (q0, q1, q2, q3, q4), (v0, v1, v2, v3, v4)
         stage_q, stage_qd, stage_qdd = [q], [qd], []
-        for i, weight in enumerate((0.5 * h, 0.5 * h, h, None)):
-            g, g_t = thrust_lag.gaps[i], torque_lag.gaps[i]
-            qdd = self._accelerations(stage_q[i], stage_qd[i],
-                                      (x_c - x_g * g, y_c - y_g * g, n_c - n_g * g),
-                                      (t1_c - t1_g * g_t, t2_c - t2_g * g_t))
+        for i, weight in enumerate((0.5 * h, 0.5 * h, h)):
+            g, g_t = gaps[i], torque_gaps[i]
+            d0, d1, d2, d3, d4 = qd
+            a0, a1, a2, a3, a4 = qdd = accelerations(
+                q, qd, (x_c - x_g * g, y_c - y_g * g, n_c - n_g * g),
+                (t1_c - t1_g * g_t, t2_c - t2_g * g_t))
             stage_qdd.append(qdd)
-            if weight is not None:
-                stage_q.append([a + weight * b for a, b in zip(q, stage_qd[i])])
-                stage_qd.append([a + weight * b for a, b in zip(qd, qdd)])
+            q = (q0 + weight * d0, q1 + weight * d1, q2 + weight * d2, q3 + weight * d3,
+                 q4 + weight * d4)
+            qd = (v0 + weight * a0, v1 + weight * a1, v2 + weight * a2, v3 + weight * a3,
+                  v4 + weight * a4)
+            stage_q.append(q)
+            stage_qd.append(qd)
+        g, g_t = gaps[3], torque_gaps[3]
+        stage_qdd.append(accelerations(q, qd, (x_c - x_g * g, y_c - y_g * g, n_c - n_g * g),
+                                       (t1_c - t1_g * g_t, t2_c - t2_g * g_t)))
         sixth = h / 6.0
         new = [a + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-               for a, k1, k2, k3, k4 in zip(q, *stage_qd)]
-        new += [a + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                for a, k1, k2, k3, k4 in zip(qd, *stage_qdd)]
+               for a, k1, k2, k3, k4 in zip(x[0:10], *map(_concat, stage_qd, stage_qdd))]
         new += thrust_lag.advance(x[10:14], self.thrust_cmd)
         new += torque_lag.advance(x[14:16], self.torque_cmd)
         sensed = [measured_quantities(a, b) for a, b in zip(stage_q, stage_qd)]
@@ -330,35 +355,40 @@ class AuvmsPlantModel:
     # -- outputs ---------------------------------------------------------------------------
     def true_measured(self) -> np.ndarray:
         """The true values of the measured quantities."""
-        return np.array(measured_quantities(self.state[Q], self.state[QD]))
+        return np.array(measured_quantities(self._x[Q], self._x[QD]))
 
     def measured(self) -> np.ndarray:
         """What the sensors report now: filtered quantities plus the held noise sample."""
-        sensed = self.state[SENSOR] if self.params.T_sensor > 0 else self.true_measured()
-        return sensed + self.noise.at(self.time)
+        return np.array(self.measured_values())
 
-    def end_effector(self) -> tuple[np.ndarray, np.ndarray]:
-        """True end-effector position and velocity."""
-        position, velocity, _, _, _ = end_effector_kinematics(self.params, self.state[Q],
-                                                              self.state[QD])
-        return np.array(position), np.array(velocity)
+    def measured_values(self) -> list[float]:
+        """measured() as a list of Python floats (what an FMU adapter publishes)."""
+        sensed = (self._x[SENSOR] if self.params.T_sensor > 0
+                  else measured_quantities(self._x[Q], self._x[QD]))
+        return [a + b for a, b in zip(sensed, self.noise.at(self.time))]
 
-    def actuator_outputs(self) -> tuple[np.ndarray, np.ndarray]:
-        thrust, torque = self._actuator_outputs(self.state)
-        return np.array(thrust, float), np.array(torque, float)
+    def end_effector(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """True end-effector position and velocity, (x, y) each."""
+        position, velocity, _, _, _ = end_effector_kinematics(self.params, self._x[Q],
+                                                              self._x[QD])
+        return position, velocity
+
+    def actuator_outputs(self) -> tuple[list[float], list[float]]:
+        """The actual thruster forces (4) and joint torques (2)."""
+        return self._actuator_outputs(self._x)
 
     def kinetic_energy(self) -> float:
-        return self.dynamics.kinetic_energy(self.state[Q], self.state[QD], self.current)
+        return self.dynamics.kinetic_energy(self._x[Q], self._x[QD], self.current)
 
     # -- complete state (an FMU's saved state, a master's rollback) --------------------------
     def snapshot(self) -> dict:
         """Everything that evolves, as plain JSON-able values (copies): restore() on a model
         with the same parameters continues bit-identically from here."""
-        return {"time": self.time, "state": self.state.tolist(),
+        return {"time": self.time, "state": list(self._x),
                 "thrust_cmd": list(self.thrust_cmd), "torque_cmd": list(self.torque_cmd),
                 "noise_rng": self.noise.rng.bit_generator.state,
                 "noise_sample_index": self.noise.sample_index,
-                "noise_value": self.noise.value.tolist()}
+                "noise_value": list(self.noise.value)}
 
     def restore(self, snapshot: dict) -> None:
         """Return to a snapshot(); ValueError (the model unchanged) if it does not fit."""
@@ -375,5 +405,5 @@ class AuvmsPlantModel:
         self.state = arrays["state"]
         self.thrust_cmd = arrays["thrust_cmd"].tolist()
         self.torque_cmd = arrays["torque_cmd"].tolist()
-        self.noise.rng, self.noise.value = rng, arrays["noise_value"]
+        self.noise.rng, self.noise.value = rng, tuple(arrays["noise_value"].tolist())
         self.noise.sample_index = int(snapshot["noise_sample_index"])
