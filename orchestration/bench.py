@@ -114,7 +114,7 @@ def _measure_inprocess(controller: str, stop_time: float, breakdown: bool) -> di
     if breakdown:
         plant.step = timers.wrap("plant", plant.step)
         law.step = timers.wrap("controller", law.step)
-        trajectory.desired = timers.wrap("trajectory", trajectory.desired)
+        trajectory.desired_values = timers.wrap("trajectory", trajectory.desired_values)
     started = time.perf_counter()
     rows = simulate(plant, trajectory, law, stop_time, step)
     wall = time.perf_counter() - started

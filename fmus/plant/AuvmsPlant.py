@@ -83,7 +83,7 @@ class AuvmsPlant(AuvmsSlave):
     def _publish(self):
         model, v = self.model, self.values
         v.update(zip(MEASURED_OUTPUTS, model.measured_values()))
-        v.update(zip(MEASURED, model.true_measured().tolist()))
+        v.update(zip(MEASURED, model.true_measured_values()))
         (v["ee_x"], v["ee_y"]), (v["ee_vx"], v["ee_vy"]) = model.end_effector()
         thrust, torque = model.actuator_outputs()
         v.update(zip(THRUST_OUTPUTS, thrust))

@@ -15,6 +15,7 @@ OUTPUTS = (("xd", "m", "desired end-effector x position"),
            ("vyd", "m/s", "desired end-effector y velocity"),
            ("axd", "m/s2", "desired end-effector x acceleration"),
            ("ayd", "m/s2", "desired end-effector y acceleration"))
+OUTPUT_NAMES = tuple(name for name, _, _ in OUTPUTS)
 
 
 class TaskTrajectory(AuvmsSlave):
@@ -61,7 +62,4 @@ class TaskTrajectory(AuvmsSlave):
         self._publish(current_time + step_size)
 
     def _publish(self, t):
-        motion = self.trajectory.desired(t)
-        for (name, _, _), value in zip(OUTPUTS, (*motion.position, *motion.velocity,
-                                                 *motion.acceleration)):
-            self.values[name] = float(value)
+        self.values.update(zip(OUTPUT_NAMES, self.trajectory.desired_values(t)))

@@ -17,12 +17,6 @@ from .plant import AuvmsPlantModel
 from .trajectory import Trajectory
 
 
-def desired_vector(trajectory: Trajectory, t: float) -> list[float]:
-    """(xd, yd, vxd, vyd, axd, ayd) at time t."""
-    motion = trajectory.desired(t)
-    return [*motion.position.tolist(), *motion.velocity.tolist(), *motion.acceleration.tolist()]
-
-
 def simulate(plant: AuvmsPlantModel, trajectory: Trajectory, controller: TaskController,
              stop_time: float, step: float) -> dict[str, np.ndarray]:
     """Run the loop; returns arrays per signal at every communication point 0, h, ..., stop."""
@@ -38,7 +32,7 @@ def simulate(plant: AuvmsPlantModel, trajectory: Trajectory, controller: TaskCon
         # The time as a trajectory FMU computes it: the last communication point plus the step.
         t = 0.0 if k == 0 else (k - 1) * step + step
         # Python floats, as the FMUs exchange them (numpy scalars would slow the controller).
-        desired, measured = desired_vector(trajectory, t), plant.measured_values()
+        desired, measured = trajectory.desired_values(t), plant.measured_values()
         rows["desired"][k], rows["measured"][k] = desired, measured
         rows["true"][k] = plant.true_measured()
         rows["ee"][k] = plant.end_effector()[0]

@@ -355,7 +355,11 @@ class AuvmsPlantModel:
     # -- outputs ---------------------------------------------------------------------------
     def true_measured(self) -> np.ndarray:
         """The true values of the measured quantities."""
-        return np.array(measured_quantities(self._x[Q], self._x[QD]))
+        return np.array(self.true_measured_values())
+
+    def true_measured_values(self) -> list[float]:
+        """true_measured() as a list of Python floats."""
+        return measured_quantities(self._x[Q], self._x[QD])
 
     def measured(self) -> np.ndarray:
         """What the sensors report now: filtered quantities plus the held noise sample."""
@@ -363,8 +367,7 @@ class AuvmsPlantModel:
 
     def measured_values(self) -> list[float]:
         """measured() as a list of Python floats (what an FMU adapter publishes)."""
-        sensed = (self._x[SENSOR] if self.params.T_sensor > 0
-                  else measured_quantities(self._x[Q], self._x[QD]))
+        sensed = self._x[SENSOR] if self.params.T_sensor > 0 else self.true_measured_values()
         return [a + b for a, b in zip(sensed, self.noise.at(self.time))]
 
     def end_effector(self) -> tuple[tuple[float, float], tuple[float, float]]:

@@ -64,6 +64,11 @@ class DesiredMotion(NamedTuple):
     velocity: np.ndarray
     acceleration: np.ndarray
 
+    @classmethod
+    def of(cls, values: tuple) -> "DesiredMotion":
+        """From (xd, yd, vxd, vyd, axd, ayd)."""
+        return cls(np.array(values[0:2]), np.array(values[2:4]), np.array(values[4:6]))
+
 
 @dataclass(frozen=True)
 class TrajectorySettings:
@@ -96,14 +101,15 @@ class Blend:
     start: tuple[float, float]
     displacement: tuple[float, float]
 
-    def at(self, s: float) -> DesiredMotion:
-        """Motion `s` seconds after the segment's start."""
+    def at(self, s: float) -> tuple:
+        """(xd, yd, vxd, vyd, axd, ayd) `s` seconds after the segment's start."""
         T = SEGMENT_DURATION
         shape = 3 * s**2 / T**2 - 2 * s**3 / T**3
         rate = 6 * s / T**2 - 6 * s**2 / T**3
         curvature = 6 / T**2 - 12 * s / T**3
-        d = np.array(self.displacement)
-        return DesiredMotion(np.array(self.start) + shape * d, rate * d, curvature * d)
+        (x0, y0), (dx, dy) = self.start, self.displacement
+        return (x0 + shape * dx, y0 + shape * dy, rate * dx, rate * dy,
+                curvature * dx, curvature * dy)
 
 
 @dataclass(frozen=True)
@@ -115,15 +121,14 @@ class Arc:
     start_angle_deg: float
     rate_deg: float
 
-    def at(self, s: float) -> DesiredMotion:
-        """Motion `s` seconds after the arc's start."""
+    def at(self, s: float) -> tuple:
+        """(xd, yd, vxd, vyd, axd, ayd) `s` seconds after the arc's start."""
         angle = math.radians(self.start_angle_deg + self.rate_deg * s)
         omega = math.radians(self.rate_deg)
-        radial = np.array([math.cos(angle), math.sin(angle)])
-        tangential = np.array([-radial[1], radial[0]])
-        return DesiredMotion(np.array(self.centre) + self.radius * radial,
-                             self.radius * omega * tangential,
-                             -self.radius * omega**2 * radial)
+        c, sn = math.cos(angle), math.sin(angle)
+        speed, centripetal = self.radius * omega, -self.radius * omega**2
+        return (self.centre[0] + self.radius * c, self.centre[1] + self.radius * sn,
+                speed * -sn, speed * c, centripetal * c, centripetal * sn)
 
 
 # The loop, eqs. (47)-(48): (start time, segment).
@@ -138,18 +143,19 @@ LOOP_SEGMENTS: tuple[tuple[float, Blend | Arc], ...] = (
 _LOOP_START_TIMES = [start for start, _ in LOOP_SEGMENTS]
 
 
-def _at_rest(point) -> DesiredMotion:
-    return DesiredMotion(np.array(point, dtype=float), np.zeros(2), np.zeros(2))
+def _at_rest(point) -> tuple:
+    return float(point[0]), float(point[1]), 0.0, 0.0, 0.0, 0.0
 
 
-def _loop(t: float) -> DesiredMotion:
+def _loop(t: float) -> tuple:
     """The loop at time t: the segment whose interval [start, end) holds t (see the module
     docstring for the joints), or the start/end point held at rest."""
     if t < -JOINT_TOLERANCE:
         return _at_rest(LOOP_SEGMENTS[0][1].start)
     if t >= LOOP_END_TIME - JOINT_TOLERANCE:
         last = LOOP_SEGMENTS[-1][1]
-        return _at_rest(np.add(last.start, last.displacement))
+        return _at_rest((last.start[0] + last.displacement[0],
+                         last.start[1] + last.displacement[1]))
     index = bisect_right(_LOOP_START_TIMES, t + JOINT_TOLERANCE) - 1
     start_time, segment = LOOP_SEGMENTS[index]
     return segment.at(t - start_time)
@@ -173,4 +179,8 @@ class Trajectory:
 
     def desired(self, t: float) -> DesiredMotion:
         """Desired position, velocity and acceleration at time t [s]."""
+        return DesiredMotion.of(self._motion(float(t)))
+
+    def desired_values(self, t: float) -> tuple:
+        """desired(t) as the floats (xd, yd, vxd, vyd, axd, ayd) (what the FMU publishes)."""
         return self._motion(float(t))
