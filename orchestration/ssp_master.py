@@ -642,6 +642,8 @@ class _Run:
         self.routes = {t: np.array(r, dtype=np.intp) for t, r in routes.items()}
         self.out_buffers, self.out_views, self.out_calls = self._buffers(self.outputs)
         self.in_buffers, self.in_views, self.in_calls = self._buffers(self.inputs)
+        self.route_views = [(self.in_views[kind], self.out_views[kind], route)
+                            for kind, route in self.routes.items() if len(route)]
         connected = {(c.name, v.name): i for entries in self.inputs.values()
                      for i, (c, v) in enumerate(entries)}
         columns = [("time", np.float64, None)]
@@ -715,17 +717,21 @@ class _Run:
             self._exchange(self.start)
             self._record(table, 0, self.start)
             row, started, shown = 1, time.monotonic(), time.monotonic()
-            for k in range(self.n_steps):
-                t = self.start + k * self.step
-                for component, do_step, handle in self.step_calls:
-                    status = do_step(handle, t, self.step, fmi2True)
+            # Locals: this loop runs once per communication step.
+            start, step, n_steps, interval = self.start, self.step, self.n_steps, \
+                self.output_interval
+            step_calls, exchange, record = self.step_calls, self._exchange, self._record
+            for k in range(n_steps):
+                t = start + k * step
+                for component, do_step, handle in step_calls:
+                    status = do_step(handle, t, step, fmi2True)
                     if status > fmi2Warning:
                         raise self._failure(component, f"in the step from t = {t!r} s",
                                             FMICallException("fmi2DoStep", status))
-                t_next = self.start + (k + 1) * self.step
-                self._exchange(t_next)
-                if (k + 1) % self.output_interval == 0 or k + 1 == self.n_steps:
-                    self._record(table, row, t_next)
+                t_next = start + (k + 1) * step
+                exchange(t_next)
+                if (k + 1) % interval == 0 or k + 1 == n_steps:
+                    record(table, row, t_next)
                     row += 1
                 if self.progress and time.monotonic() - shown >= PROGRESS_INTERVAL_S:
                     shown = time.monotonic()
@@ -796,12 +802,12 @@ class _Run:
             if status > fmi2Warning:
                 raise self._failure(component, f"reading outputs {_moment(when)}",
                                     FMICallException(name, status))
-        for kind, route in self.routes.items():
-            if len(route):
-                self.in_views[kind][:] = self.out_views[kind][route]
-        real_in, real_out = self.in_views["Real"], self.out_views["Real"]
-        for index, factor, offset in self.transformed:
-            real_in[index] = factor * real_out[self.routes["Real"][index]] + offset
+        for in_view, out_view, route in self.route_views:
+            in_view[:] = out_view[route]
+        if self.transformed:
+            real_in, real_out = self.in_views["Real"], self.out_views["Real"]
+            for index, factor, offset in self.transformed:
+                real_in[index] = factor * real_out[self.routes["Real"][index]] + offset
         for component, name, function, handle, references, count, window in self.set_calls:
             status = function(handle, references, count, window)
             if status > fmi2Warning:

@@ -114,7 +114,7 @@ class AuvmsSlave(Fmi2Slave):
         self.units: dict[str, str] = {}
         # Real variables by value reference, for get_real and set_real (called every step).
         self._real_names: dict[int, str] = {}
-        self._real_setters: dict[int, object] = {}
+        self._real_settable: dict[int, tuple[str, str]] = {}  # vr -> (name, requirement)
 
     # -- declaring variables ---------------------------------------------------------------
     def declare(self, name: str, causality: Fmi2Causality, start, unit: str = "",
@@ -143,7 +143,7 @@ class AuvmsSlave(Fmi2Slave):
         if kind is Real:
             self._real_names[variable.value_reference] = name
             if setter is not None:
-                self._real_setters[variable.value_reference] = setter
+                self._real_settable[variable.value_reference] = (name, requirement)
 
     def _checked(self, name: str, value, kind, requirement: str):
         if kind is Boolean:
@@ -169,11 +169,17 @@ class AuvmsSlave(Fmi2Slave):
                             "Real!") from None
 
     def set_real(self, vrs, values) -> None:
-        setters = self._real_setters
+        settable, store, isfinite = self._real_settable, self.values, math.isfinite
         for vr, value in zip(vrs, values):
-            if vr not in setters:
+            entry = settable.get(vr)
+            if entry is None:
                 self.fail(f"value reference {vr} refused: it is not a Real input or parameter")
-            setters[vr](value)
+            name, requirement = entry
+            value = float(value)
+            if requirement == FINITE and isfinite(value):  # every input: the check inline
+                store[name] = value
+            else:
+                store[name] = self._checked(name, value, Real, requirement)
 
     def fail(self, message: str):
         """Refuse the current FMI call: raise InvalidValue, which the FMU reports as
