@@ -227,7 +227,7 @@ def _print_report(report: dict) -> None:
             print(f"{controller:<10} {kind:<10} {wall['median']:9.2f} "
                   f"{wall['min']:7.2f}..{wall['max']:<7.2f} {stop / wall['median']:11.1f} "
                   f"{figures['peak_rss_mb']:8.0f}")
-    print("\nratios of medians:")
+    print("\nratios of medians (paired: median of each repetition's cosim / inprocess):")
     for controller, ratios in report["ratios"].items():
         text = ", ".join(f"{name} {value:.2f}" for name, value in ratios.items())
         print(f"  {controller:<10} {text}")
@@ -323,7 +323,12 @@ def run_benchmark(args) -> dict:
                    "peak_rss_mb": max(s["peak_rss_mb"] for s in runs)}
             for kind, runs in samples.items()}
         median = {kind: report["runs"][controller][kind]["wall_s"]["median"] for kind in kinds}
+        # Paired: each repetition's cosim over the inprocess run next to it, so that a drift
+        # of the machine's speed between repetitions cancels.
+        paired = [c["wall_s"] / i["wall_s"] for c, i in zip(samples["cosim"],
+                                                            samples["inprocess"])]
         ratios = {"cosim/inprocess": median["cosim"] / median["inprocess"],
+                  "cosim/inprocess paired": statistics.median(paired),
                   "cosim x real time": args.stop_time / median["cosim"]}
         if "libcosim" in median:
             ratios["libcosim/cosim"] = median["libcosim"] / median["cosim"]

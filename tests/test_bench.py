@@ -33,8 +33,12 @@ def test_benchmark_measures_every_kind_and_writes_json(short_benchmark):
     for figures in runs.values():
         assert len(figures["wall_s"]["samples"]) == 2 and figures["wall_s"]["min"] > 0
         assert figures["peak_rss_mb"] > 10
-    assert set(report["ratios"]["pid"]) == {"cosim/inprocess", "cosim x real time",
-                                           "libcosim/cosim"}
+    assert set(report["ratios"]["pid"]) == {"cosim/inprocess", "cosim/inprocess paired",
+                                           "cosim x real time", "libcosim/cosim"}
+    paired = [c / i for c, i in zip(runs["cosim"]["wall_s"]["samples"],
+                                    runs["inprocess"]["wall_s"]["samples"])]
+    assert report["ratios"]["pid"]["cosim/inprocess paired"] == pytest.approx(
+        sum(paired) / 2)  # the median of two
     # The in-process floor is the co-simulation's computation without FMI: bit for bit.
     assert report["agreement"]["pid"]["max_abs_difference_m"] == 0.0
     items = [row[0] for row in report["breakdown"]["pid"]]
