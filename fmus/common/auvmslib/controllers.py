@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .control import TaskState, mat2_vec
-from .fuzzy import cflc_output, siflc_minus_u
+from .fuzzy import cflc_output, siflc_u
 from .parameters import NONNEGATIVE, POSITIVE, param_field, validate_fields
 
 AXES = (0, 1)  # task axes x, y
@@ -58,7 +58,7 @@ class RsiflcLaw:
         # distance (19); normalized by k1, looked up in Table III, scaled back by k2.
         e, edot, mud, h_mu = ts.e, ts.edot, ts.mud, ts.H
         sliding = [edot[i] + 2 * lam * e[i] + lam**2 * integral[i] for i in AXES]
-        u_siflc = [-k.k2 * siflc_minus_u(scale * s) for s in sliding]
+        u_siflc = [k.k2 * siflc_u(scale * s) for s in sliding]
         mudd_r = [ts.mudd_d[i] + 2 * lam * edot[i] + lam**2 * e[i] for i in AXES]
         dist_hat = (upsilon[0] + gamma * mud[0], upsilon[1] + gamma * mud[1])
         inertial = mat2_vec(ts.M_mu, mudd_r)
