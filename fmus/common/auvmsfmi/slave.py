@@ -169,17 +169,12 @@ class AuvmsSlave(Fmi2Slave):
                             "Real!") from None
 
     def set_real(self, vrs, values) -> None:
-        settable, store, isfinite = self._real_settable, self.values, math.isfinite
+        settable, store, checked = self._real_settable, self.values, self._checked
         for vr, value in zip(vrs, values):
             entry = settable.get(vr)
             if entry is None:
                 self.fail(f"value reference {vr} refused: it is not a Real input or parameter")
-            name, requirement = entry
-            value = float(value)
-            if requirement == FINITE and isfinite(value):  # every input: the check inline
-                store[name] = value
-            else:
-                store[name] = self._checked(name, value, Real, requirement)
+            store[entry[0]] = checked(entry[0], value, Real, entry[1])
 
     def fail(self, message: str):
         """Refuse the current FMI call: raise InvalidValue, which the FMU reports as

@@ -34,7 +34,7 @@ def simulate(plant: AuvmsPlantModel, trajectory: Trajectory, controller: TaskCon
         # Python floats, as the FMUs exchange them (numpy scalars would slow the controller).
         desired, measured = trajectory.desired_values(t), plant.measured_values()
         rows["desired"][k], rows["measured"][k] = desired, measured
-        rows["true"][k] = plant.true_measured()
+        rows["true"][k] = plant.true_measured_values()
         rows["ee"][k] = plant.end_effector()[0]
         rows["thrust"][k], rows["torque"][k] = plant.actuator_outputs()
         if output is not None:

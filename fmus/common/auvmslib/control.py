@@ -169,9 +169,9 @@ class TaskSpaceController:
                  + kd * (desired[2] - v0),
                  desired[5] + kp * (desired[1] - self.rest_offset[1] - q1)
                  + kd * (desired[3] - v1),
-                 0.0 + kp * (s.rest_psi - q2) + kd * (0.0 - v2),
-                 0.0 + kp * (s.rest_q1 - q3) + kd * (0.0 - v3),
-                 0.0 + kp * (s.rest_q2 - q4) + kd * (0.0 - v4))
+                 kp * (s.rest_psi - q2) - kd * v2,
+                 kp * (s.rest_q1 - q3) - kd * v3,
+                 kp * (s.rest_q2 - q4) - kd * v4)
         m0, m1, m2, m3, m4 = spd5.multiply(terms.mass, qdd_0)
         n0, n1, n2, n3, n4 = terms.bias
         return m0 + n0, m1 + n1, m2 + n2, m3 + n3, m4 + n4

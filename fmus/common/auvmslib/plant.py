@@ -129,10 +129,6 @@ def measured_quantities(q, qd) -> list:
             q[3], q[4], qd[3], qd[4]]
 
 
-def _concat(first: tuple, second: tuple) -> tuple:
-    return first + second
-
-
 def _saturated(values, limit: float, count: int) -> list[float]:
     """`count` values clipped to [-limit, limit], as floats (NaN passes through)."""
     clipped = [-limit if v < -limit else limit if v > limit else float(v) for v in values]
@@ -345,7 +341,9 @@ class AuvmsPlantModel:
                                        (t1_c - t1_g * g_t, t2_c - t2_g * g_t)))
         sixth = h / 6.0
         new = [a + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-               for a, k1, k2, k3, k4 in zip(x[0:10], *map(_concat, stage_qd, stage_qdd))]
+               for a, k1, k2, k3, k4 in zip(x[0:5], *stage_qd)]
+        new += [a + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+                for a, k1, k2, k3, k4 in zip(x[5:10], *stage_qdd)]
         new += thrust_lag.advance(x[10:14], self.thrust_cmd)
         new += torque_lag.advance(x[14:16], self.torque_cmd)
         sensed = [measured_quantities(a, b) for a, b in zip(stage_q, stage_qd)]
