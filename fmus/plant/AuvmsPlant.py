@@ -1,5 +1,6 @@
 """AuvmsPlant FMU: a thin pythonfmu adapter around auvmslib.plant.AuvmsPlantModel."""
 from dataclasses import fields
+from operator import itemgetter
 
 from pythonfmu import Fmi2Causality
 from pythonfmu.default_experiment import DefaultExperiment
@@ -9,8 +10,8 @@ from auvmslib.parameters import ParameterError, PlantParameters
 from auvmslib.plant import MEASURED, AuvmsPlantModel, PlantSettings
 
 MEASURED_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s", "rad", "rad", "rad/s", "rad/s")
-THRUST_CMD = tuple(f"thrust_cmd_{i}" for i in range(1, 5))
-TAU_CMD = ("tau_cmd_1", "tau_cmd_2")
+THRUST_CMD_VALUES = itemgetter(*(f"thrust_cmd_{i}" for i in range(1, 5)))  # of self.values
+TAU_CMD_VALUES = itemgetter("tau_cmd_1", "tau_cmd_2")
 MEASURED_OUTPUTS = tuple(f"{name}_m" for name in MEASURED)
 THRUST_OUTPUTS = tuple(f"thrust_{i}" for i in range(1, 5))
 MEASURED_MEANING = ("vehicle x", "vehicle y", "yaw", "surge velocity", "sway velocity",
@@ -76,7 +77,7 @@ class AuvmsPlant(AuvmsSlave):
 
     def step(self, current_time, step_size):
         v = self.values
-        self.model.set_commands([v[name] for name in THRUST_CMD], [v[name] for name in TAU_CMD])
+        self.model.set_commands(THRUST_CMD_VALUES(v), TAU_CMD_VALUES(v))
         self.model.step(step_size)
         self._publish()
 

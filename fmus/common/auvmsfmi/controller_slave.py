@@ -8,6 +8,7 @@ adapter module that defines no function at all (tests/test_controllers.py).
 from __future__ import annotations
 
 from dataclasses import fields
+from operator import itemgetter
 
 from pythonfmu import Fmi2Causality
 from pythonfmu.default_experiment import DefaultExperiment
@@ -39,8 +40,9 @@ OUTPUTS = (tuple((f"thrust_cmd_{i}", "N", f"commanded force of thruster T{i}") f
               ("dist_est_x", "N", "estimated lumped disturbance, x (RSIFLC; 0 elsewhere)"),
               ("dist_est_y", "N", "estimated lumped disturbance, y (RSIFLC; 0 elsewhere)")))
 
-DESIRED_NAMES = tuple(name for name, _, _ in DESIRED_INPUTS)
-MEASURED_NAMES = tuple(name for name, _, _ in MEASURED_INPUTS)
+# The inputs as tuples, read from self.values.
+DESIRED_VALUES = itemgetter(*(name for name, _, _ in DESIRED_INPUTS))
+MEASURED_VALUES = itemgetter(*(name for name, _, _ in MEASURED_INPUTS))
 OUTPUT_NAMES = tuple(name for name, _, _ in OUTPUTS)
 
 
@@ -94,8 +96,6 @@ class TaskControllerSlave(AuvmsSlave):
 
     def step(self, current_time, step_size):
         v = self.values
-        out = self.controller.step([v[name] for name in DESIRED_NAMES],
-                                   [v[name] for name in MEASURED_NAMES], step_size)
-        for name, value in zip(OUTPUT_NAMES, (*out.thrust, *out.torque, *out.task_force,
-                                              *out.ee_measured, *out.dist_est)):
-            v[name] = value
+        out = self.controller.step(DESIRED_VALUES(v), MEASURED_VALUES(v), step_size)
+        v.update(zip(OUTPUT_NAMES, (*out.thrust, *out.torque, *out.task_force,
+                                    *out.ee_measured, *out.dist_est)))

@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import operator
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
@@ -115,6 +116,10 @@ class AuvmsSlave(Fmi2Slave):
         # Real variables by value reference, for get_real and set_real (called every step).
         self._real_names: dict[int, str] = {}
         self._real_settable: dict[int, tuple[str, str]] = {}  # vr -> (name, requirement)
+        # Per list of value references a host exchanges: its reader, or the names of inputs
+        # that any finite value may take (None: some need the per-value check).
+        self._real_readers: dict[tuple, object] = {}
+        self._finite_inputs: dict[tuple, tuple | None] = {}
 
     # -- declaring variables ---------------------------------------------------------------
     def declare(self, name: str, causality: Fmi2Causality, start, unit: str = "",
@@ -159,22 +164,62 @@ class AuvmsSlave(Fmi2Slave):
         return value
 
     # -- exchanging values: pythonfmu's get_real / set_real without the per-variable
-    # getter indirection (the same checks and errors) --------------------------------------
+    # getter indirection (the same checks and errors). A host exchanges the same lists of
+    # value references every step, so what a list resolves to is kept per list (at most
+    # EXCHANGE_LISTS of them). -----------------------------------------------------------
+    EXCHANGE_LISTS = 64
+
     def get_real(self, vrs) -> list[float]:
-        values, names = self.values, self._real_names
+        key = tuple(vrs)
+        reader = self._real_readers.get(key)
+        if reader is None:
+            reader = self._real_reader(key)
+        return reader(self.values)
+
+    def _real_reader(self, vrs: tuple):
+        """A function from self.values to the list of the Reals `vrs` (a list: pythonfmu
+        reads the result with PyList_GetItem)."""
         try:
-            return [values[names[vr]] for vr in vrs]
+            names = [self._real_names[vr] for vr in vrs]
         except KeyError as error:
             raise TypeError(f"Variable with valueReference={error.args[0]} is not of type "
                             "Real!") from None
+        if len(names) > 1:
+            pick = operator.itemgetter(*names)
+
+            def reader(values):
+                return list(pick(values))
+        else:
+            def reader(values):
+                return [values[name] for name in names]
+        if len(self._real_readers) < self.EXCHANGE_LISTS:
+            self._real_readers[vrs] = reader
+        return reader
 
     def set_real(self, vrs, values) -> None:
+        key = tuple(vrs)
+        names = self._finite_inputs.get(key)
+        if names is None and key not in self._finite_inputs:
+            names = self._finite_input_names(key)
+        if names is not None and all(map(math.isfinite, values)):
+            self.values.update(zip(names, map(float, values)))
+            return
         settable, store, checked = self._real_settable, self.values, self._checked
         for vr, value in zip(vrs, values):
             entry = settable.get(vr)
             if entry is None:
                 self.fail(f"value reference {vr} refused: it is not a Real input or parameter")
             store[entry[0]] = checked(entry[0], value, Real, entry[1])
+
+    def _finite_input_names(self, vrs: tuple) -> tuple | None:
+        """The names of the Reals `vrs` if each may take any finite value, else None."""
+        entries = [self._real_settable.get(vr) for vr in vrs]
+        names = None
+        if all(entry is not None and entry[1] == FINITE for entry in entries):
+            names = tuple(name for name, _ in entries)
+        if len(self._finite_inputs) < self.EXCHANGE_LISTS:
+            self._finite_inputs[vrs] = names
+        return names
 
     def fail(self, message: str):
         """Refuse the current FMI call: raise InvalidValue, which the FMU reports as
