@@ -58,6 +58,8 @@ def closed_loop_results(law: str, stop_time: float, step: float = 0.01,
         columns[f"plant.{name}"] = rows["true"][:, i]
         columns[f"plant.{name}_m"] = rows["measured"][:, i]
     columns["plant.ee_x"], columns["plant.ee_y"] = rows["ee"].T
+    columns["plant.ee_vx"], columns["plant.ee_vy"] = rows["ee_v"].T
+    columns["plant.kinetic_energy"] = rows["kinetic_energy"]
     for i in range(4):
         columns[f"plant.thrust_{i + 1}"] = rows["thrust"][:, i]
     for i in range(2):

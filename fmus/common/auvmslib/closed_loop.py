@@ -19,13 +19,15 @@ from .trajectory import Trajectory
 
 def simulate(plant: AuvmsPlantModel, trajectory: Trajectory, controller: TaskController,
              stop_time: float, step: float) -> dict[str, np.ndarray]:
-    """Run the loop; returns arrays per signal at every communication point 0, h, ..., stop."""
+    """Run the loop; returns arrays per signal at every communication point 0, h, ..., stop:
+    every output of the FMUs (so the loop does the model work the FMUs do)."""
     n_steps = int(round(stop_time / step))
     if not math.isclose(n_steps * step, stop_time, rel_tol=0, abs_tol=1e-9 * max(1, stop_time)):
         raise ValueError(f"stop time {stop_time} is not a whole number of steps of {step}")
     rows = {name: np.zeros((n_steps + 1, width)) for name, width in
-            (("desired", 6), ("measured", 10), ("true", 10), ("ee", 2), ("ee_m", 2),
-             ("thrust", 4), ("torque", 2), ("task_force", 2), ("dist_est", 2))}
+            (("desired", 6), ("measured", 10), ("true", 10), ("ee", 2), ("ee_v", 2),
+             ("ee_m", 2), ("thrust", 4), ("torque", 2), ("task_force", 2), ("dist_est", 2))}
+    rows["kinetic_energy"] = np.zeros(n_steps + 1)
     thrust_cmd, torque_cmd = np.zeros(4), np.zeros(2)
     output = None
     for k in range(n_steps + 1):
@@ -35,7 +37,8 @@ def simulate(plant: AuvmsPlantModel, trajectory: Trajectory, controller: TaskCon
         desired, measured = trajectory.desired_values(t), plant.measured_values()
         rows["desired"][k], rows["measured"][k] = desired, measured
         rows["true"][k] = plant.true_measured_values()
-        rows["ee"][k] = plant.end_effector()[0]
+        rows["ee"][k], rows["ee_v"][k] = plant.end_effector()
+        rows["kinetic_energy"][k] = plant.kinetic_energy()
         rows["thrust"][k], rows["torque"][k] = plant.actuator_outputs()
         if output is not None:
             rows["task_force"][k], rows["ee_m"][k] = output.task_force, output.ee_measured
