@@ -5,10 +5,18 @@ points (`python orchestration/run.py` and `python tests/run.py`) call `ensure_en
 first; on a fresh machine it creates `.venv/` beside pyproject.toml, installs the pinned
 dependencies listed there, and re-executes the same command with that interpreter. Set
 AUVMS_USE_CURRENT_PYTHON=1 to skip all this and use the interpreter you started with.
+
+Which Python the environment is built on: AUVMS_PYTHON if set; otherwise the interpreter you
+started with, unless it runs Python from a shared libpython (a `--enable-shared` build, as
+pyenv's) and a python3.X of the same version on PATH links libpython statically and still
+ships the shared library that FMU hosts without Python load (as distributions' builds do).
+Then that one: the models are pure-Python arithmetic, which a shared-library build runs about
+15 % slower (orchestration/bench.py measured it on the project's machine).
 """
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -41,10 +49,70 @@ def _running_in_project_venv() -> bool:
     return Path(sys.prefix).resolve() == VENV_DIR.resolve()
 
 
+# Run by a candidate interpreter: the facts choose_base_interpreter() needs.
+_PROBE = """
+import importlib.util, json, os, sys, sysconfig
+libpython = os.path.join(sysconfig.get_config_var("LIBDIR") or "",
+                         sysconfig.get_config_var("INSTSONAME") or "")
+with open("/proc/self/maps") as maps:
+    static = "libpython" not in maps.read()
+print(json.dumps({"version": list(sys.version_info[:2]), "static": static,
+                  "libpython": os.path.isfile(libpython),
+                  "venv": importlib.util.find_spec("ensurepip") is not None}))
+"""
+
+
+def interpreter_facts(python: str) -> dict | None:
+    """version, static (libpython linked into the executable), libpython (the shared library
+    exists), venv (it can create a virtual environment with pip) of `python`; None if it does
+    not run."""
+    try:
+        probe = subprocess.run([python, "-I", "-c", _PROBE], capture_output=True, text=True,
+                               timeout=60, check=True)
+        return json.loads(probe.stdout)
+    except (OSError, subprocess.SubprocessError, ValueError):
+        return None
+
+
+def choose_base_interpreter(current: str, current_facts: dict | None,
+                            candidates: dict[str, dict | None]) -> str:
+    """The interpreter to build the environment on (module docstring): `current`, or the first
+    of `candidates` (path -> interpreter_facts) of the same version that links libpython
+    statically, has the shared library and can create a virtual environment."""
+    if current_facts is None or current_facts["static"]:
+        return current
+    for path, facts in candidates.items():
+        if facts and facts["version"] == current_facts["version"] and facts["static"] \
+                and facts["libpython"] and facts["venv"]:
+            return path
+    return current
+
+
+def _base_interpreter() -> str:
+    chosen = os.environ.get("AUVMS_PYTHON")
+    if chosen:
+        return chosen
+    current_facts = interpreter_facts(sys.executable)
+    if current_facts is None or current_facts["static"]:
+        return sys.executable
+    name = f"python{sys.version_info[0]}.{sys.version_info[1]}"
+    paths = dict.fromkeys(str(Path(directory) / name)
+                          for directory in os.environ.get("PATH", "").split(os.pathsep)
+                          if directory and os.access(Path(directory) / name, os.X_OK))
+    candidates = {path: interpreter_facts(path) for path in paths}
+    base = choose_base_interpreter(sys.executable, current_facts, candidates)
+    if base != sys.executable:
+        print(f"[setup] building {VENV_DIR} on {base}, which links libpython statically: it "
+              f"runs the models about 15 % faster than {sys.executable} (a shared-libpython "
+              "build); set AUVMS_PYTHON to choose the interpreter", file=sys.stderr, flush=True)
+    return base
+
+
 def _install(requirements: list[str]) -> None:
     if not venv_python().exists():
-        print(f"[setup] creating {VENV_DIR}", file=sys.stderr, flush=True)
-        subprocess.run([sys.executable, "-m", "venv", str(VENV_DIR)], check=True)
+        base = _base_interpreter()
+        print(f"[setup] creating {VENV_DIR} with {base}", file=sys.stderr, flush=True)
+        subprocess.run([base, "-m", "venv", str(VENV_DIR)], check=True)
     print("[setup] installing pinned dependencies (once per change of pyproject.toml)",
           file=sys.stderr, flush=True)
     subprocess.run([str(venv_python()), "-m", "pip", "install", "--quiet",
