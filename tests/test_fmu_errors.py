@@ -3,6 +3,7 @@ clear log message, leave the instance usable, and never bring the host down (thr
 
 The mechanism under test: auvmsfmi.slave logs a refusal behind REFUSAL_MARKER and the FMU's
 native shim (fmus/common/native/auvms_fmi2_shim.c) turns the call into fmi2Error."""
+import itertools
 import math
 import shutil
 import subprocess
@@ -13,7 +14,7 @@ from pathlib import Path
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from auvmsfmi.slave import REFUSAL_MARKER
+from auvmsfmi.slave import REFUSAL_MARKER, AuvmsSlave
 from fmu_helpers import (STATUS_ERROR, STATUS_FATAL, InstantiationFailed, RecordedFmu,
                          extracted)
 from orchestration.build import BACKEND_SUFFIX
@@ -77,6 +78,38 @@ def test_instance_keeps_working_after_a_refused_set(plant):
     thrust_1, u = plant.get("thrust_1", "u")
     assert 0.0 < thrust_1 < 20.0 and u > 0.0  # lagging thrusters push the vehicle forward
     assert len(plant.errors()) == 1  # only the refusal
+
+
+def test_a_set_of_several_values_takes_all_or_none_and_names_the_refused_one(plant):
+    """A host sets the same list of inputs every step (what a list resolves to is kept);
+    inputs and parameters in one call are each held to their own requirement."""
+    names = ("thrust_cmd_1", "thrust_cmd_2", "tau_cmd_1")
+    refs = [plant.variables[name].valueReference for name in names]
+    m_v, = plant.get("m_v")
+    plant.fmu.setupExperiment(startTime=0.0)
+    plant.fmu.enterInitializationMode()
+    messages = refused(plant, plant.fmu.setReal, [refs[0], plant.variables["m_v"].valueReference],
+                       [1.0, -1.0])
+    assert_one_clean_error(messages, "m_v = -1.0 refused", "> 0")
+    plant.fmu.exitInitializationMode()
+    assert plant.get("thrust_cmd_1", "m_v") == [0.0, m_v]
+    for _ in range(3):
+        plant.fmu.setReal(refs, [1.0, 2.0, 3.0])
+    messages = refused(plant, plant.fmu.setReal, refs, [4.0, math.nan, 5.0])
+    assert_one_clean_error(messages, "thrust_cmd_2 = nan refused")
+    assert plant.get(*names) == [1.0, 2.0, 3.0]
+
+
+def test_values_go_through_more_lists_of_references_than_are_kept(plant):
+    plant.initialize()
+    refs = [plant.variables[name].valueReference
+            for name in ("thrust_cmd_1", "thrust_cmd_2", "thrust_cmd_3", "tau_cmd_1", "tau_cmd_2")]
+    lists = [list(chosen) for size in range(1, 5) for chosen in itertools.permutations(refs, size)]
+    assert len(lists) > AuvmsSlave.EXCHANGE_LISTS
+    for i, chosen in enumerate(lists):
+        values = [float(i + j) for j in range(len(chosen))]
+        plant.fmu.setReal(chosen, values)
+        assert plant.fmu.getReal(chosen) == values
 
 
 def test_refusal_in_an_adapter_overridden_entry_point_is_an_error(plant):

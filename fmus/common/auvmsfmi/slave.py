@@ -204,12 +204,13 @@ class AuvmsSlave(Fmi2Slave):
         if names is not None and all(map(math.isfinite, values)):
             self.values.update(zip(names, map(float, values)))
             return
-        settable, store, checked = self._real_settable, self.values, self._checked
+        settable, checked, accepted = self._real_settable, self._checked, []
         for vr, value in zip(vrs, values):
             entry = settable.get(vr)
             if entry is None:
                 self.fail(f"value reference {vr} refused: it is not a Real input or parameter")
-            store[entry[0]] = checked(entry[0], value, Real, entry[1])
+            accepted.append((entry[0], checked(entry[0], value, Real, entry[1])))
+        self.values.update(accepted)  # all or, refused, none
 
     def _finite_input_names(self, vrs: tuple) -> tuple | None:
         """The names of the Reals `vrs` if each may take any finite value, else None."""
