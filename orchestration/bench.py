@@ -227,7 +227,8 @@ def _print_report(report: dict) -> None:
             print(f"{controller:<10} {kind:<10} {wall['median']:9.2f} "
                   f"{wall['min']:7.2f}..{wall['max']:<7.2f} {stop / wall['median']:11.1f} "
                   f"{figures['peak_rss_mb']:8.0f}")
-    print("\nratios of medians (paired: median of each repetition's cosim / inprocess):")
+    print("\nratios of medians (paired: median of each repetition's cosim / inprocess; best: "
+          "of the fastest repetitions):")
     for controller, ratios in report["ratios"].items():
         text = ", ".join(f"{name} {value:.2f}" for name, value in ratios.items())
         print(f"  {controller:<10} {text}")
@@ -327,8 +328,12 @@ def run_benchmark(args) -> dict:
         # of the machine's speed between repetitions cancels.
         paired = [c["wall_s"] / i["wall_s"] for c, i in zip(samples["cosim"],
                                                             samples["inprocess"])]
+        # Best: of the fastest repetitions, which a slowed machine cannot make faster (the
+        # estimate of timeit); the medians and the paired ratio include the slowdowns.
+        best = {kind: report["runs"][controller][kind]["wall_s"]["min"] for kind in kinds}
         ratios = {"cosim/inprocess": median["cosim"] / median["inprocess"],
                   "cosim/inprocess paired": statistics.median(paired),
+                  "cosim/inprocess best": best["cosim"] / best["inprocess"],
                   "cosim x real time": args.stop_time / median["cosim"]}
         if "libcosim" in median:
             ratios["libcosim/cosim"] = median["libcosim"] / median["cosim"]

@@ -34,7 +34,10 @@ def test_benchmark_measures_every_kind_and_writes_json(short_benchmark):
         assert len(figures["wall_s"]["samples"]) == 2 and figures["wall_s"]["min"] > 0
         assert figures["peak_rss_mb"] > 10
     assert set(report["ratios"]["pid"]) == {"cosim/inprocess", "cosim/inprocess paired",
-                                           "cosim x real time", "libcosim/cosim"}
+                                           "cosim/inprocess best", "cosim x real time",
+                                           "libcosim/cosim"}
+    assert report["ratios"]["pid"]["cosim/inprocess best"] == pytest.approx(
+        runs["cosim"]["wall_s"]["min"] / runs["inprocess"]["wall_s"]["min"])
     paired = [c / i for c, i in zip(runs["cosim"]["wall_s"]["samples"],
                                     runs["inprocess"]["wall_s"]["samples"])]
     assert report["ratios"]["pid"]["cosim/inprocess paired"] == pytest.approx(
