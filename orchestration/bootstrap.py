@@ -91,6 +91,9 @@ def choose_base_interpreter(current: str, current_facts: dict | None,
 def _base_interpreter() -> str:
     chosen = os.environ.get("AUVMS_PYTHON")
     if chosen:
+        if interpreter_facts(chosen) is None:
+            sys.exit(f"error: AUVMS_PYTHON={chosen} does not run as a Python interpreter; set "
+                     "it to a python3.X executable, or unset it")
         return chosen
     current_facts = interpreter_facts(sys.executable)
     if current_facts is None or current_facts["static"]:

@@ -1,6 +1,8 @@
 """Which interpreter the project's environment is built on (orchestration/bootstrap.py)."""
 import sys
 
+import pytest
+
 from orchestration import bootstrap
 from orchestration.bootstrap import choose_base_interpreter, interpreter_facts
 
@@ -42,5 +44,14 @@ def test_the_probe_of_a_missing_interpreter_is_none(tmp_path):
 
 
 def test_auvms_python_chooses_the_interpreter(monkeypatch):
-    monkeypatch.setenv("AUVMS_PYTHON", "/opt/python/bin/python3.11")
-    assert bootstrap._base_interpreter() == "/opt/python/bin/python3.11"
+    monkeypatch.setenv("AUVMS_PYTHON", sys.executable)
+    assert bootstrap._base_interpreter() == sys.executable
+
+
+def test_an_auvms_python_that_does_not_run_is_one_error_line(monkeypatch, tmp_path):
+    monkeypatch.setenv("AUVMS_PYTHON", str(tmp_path / "python3.11"))
+    with pytest.raises(SystemExit) as stop:
+        bootstrap._base_interpreter()
+    assert str(stop.value) == (f"error: AUVMS_PYTHON={tmp_path / 'python3.11'} does not run as "
+                               "a Python interpreter; set it to a python3.X executable, or "
+                               "unset it")
