@@ -284,13 +284,17 @@ class AuvmsPlantModel:
         The step is cut into equal blocks no longer than h_max, each integrated by RK4 in as
         many sub-steps as the turn limit asks from the state at the block's start; so a step
         of 0.01 s and two of 0.005 s take the same sub-steps (bit-identical results)."""
-        blocks = max(1, math.ceil(step / self.params.h_max - 1e-9))
+        p = self.params
+        blocks = max(1, math.ceil(step / p.h_max - 1e-9))
         block = step / blocks
+        command_wrench = self.dynamics.body_wrench(self.thrust_cmd)  # held over the step
         x = self._x
         for _ in range(blocks):
             n = self._turn_substeps(x[QD], block)
+            h = block / n
+            lags = lag_rk4(p.T_thruster, h), lag_rk4(p.T_motor, h), lag_rk4(p.T_sensor, h)
             for _ in range(n):
-                x = self._rk4(x, block / n)
+                x = self._rk4(x, h, lags, command_wrench)
         if not all(map(math.isfinite, x)):
             bad = [name for name, v in zip(STATE_NAMES, x) if not math.isfinite(v)][:3]
             raise SimulationError(f"the plant state became non-finite during the step from "
@@ -299,19 +303,19 @@ class AuvmsPlantModel:
         self._x = x
         self.time += step
 
-    def _rk4(self, x: list, h: float) -> list:
-        """One classic RK4 sub-step of all 26 states (as a list of floats).
+    def _rk4(self, x: list, h: float, lags: tuple, command_wrench: tuple) -> list:
+        """One classic RK4 sub-step h of all 26 states (as a list of floats), with the
+        LagRk4 of thrusters, motors and sensors for h and the body wrench of the commands.
 
         The same arithmetic as RK4 on derivatives(), arranged for speed: the actuator and
         sensor lags are linear, so their RK4 stages are weighted sums (LagRk4) of the lag
         state, the command or the sensed quantities at the four stages; only the mechanics
         needs the equations of motion at each stage."""
-        p = self.params
         thrust, torque = self._actuator_outputs(x)
-        thrust_lag, torque_lag = lag_rk4(p.T_thruster, h), lag_rk4(p.T_motor, h)
+        thrust_lag, torque_lag, sensor_lag = lags
         # Actuator outputs at stage i: command - (command - output) * gaps[i]; linear in the
         # forces, so the thrusters' body-frame wrench follows the same weights.
-        x_c, y_c, n_c = self.dynamics.body_wrench(self.thrust_cmd)
+        x_c, y_c, n_c = command_wrench
         x_f, y_f, n_f = self.dynamics.body_wrench(thrust)
         x_g, y_g, n_g = x_c - x_f, y_c - y_f, n_c - n_f
         (t1_c, t2_c), (t1, t2) = self.torque_cmd, torque
@@ -347,7 +351,7 @@ class AuvmsPlantModel:
         new += thrust_lag.advance(x[10:14], self.thrust_cmd)
         new += torque_lag.advance(x[14:16], self.torque_cmd)
         sensed = [measured_quantities(a, b) for a, b in zip(stage_q, stage_qd)]
-        new += lag_rk4(p.T_sensor, h).advance_tracking(x[16:26], sensed)
+        new += sensor_lag.advance_tracking(x[16:26], sensed)
         return new
 
     # -- outputs ---------------------------------------------------------------------------
