@@ -95,15 +95,13 @@ def _base_interpreter() -> str:
             sys.exit(f"error: AUVMS_PYTHON={chosen} does not run as a Python interpreter; set "
                      "it to a python3.X executable, or unset it")
         return chosen
-    current_facts = interpreter_facts(sys.executable)
-    if current_facts is None or current_facts["static"]:
-        return sys.executable
     name = f"python{sys.version_info[0]}.{sys.version_info[1]}"
     paths = dict.fromkeys(str(Path(directory) / name)
                           for directory in os.environ.get("PATH", "").split(os.pathsep)
                           if directory and os.access(Path(directory) / name, os.X_OK))
     candidates = {path: interpreter_facts(path) for path in paths}
-    base = choose_base_interpreter(sys.executable, current_facts, candidates)
+    base = choose_base_interpreter(sys.executable, interpreter_facts(sys.executable),
+                                   candidates)
     if base != sys.executable:
         print(f"[setup] building {VENV_DIR} on {base}, which links libpython statically: it "
               f"runs the models about 15 % faster than {sys.executable} (a shared-libpython "

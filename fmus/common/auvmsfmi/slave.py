@@ -170,11 +170,7 @@ class AuvmsSlave(Fmi2Slave):
     EXCHANGE_LISTS = 64
 
     def get_real(self, vrs) -> list[float]:
-        key = tuple(vrs)
-        reader = self._real_readers.get(key)
-        if reader is None:
-            reader = self._real_reader(key)
-        return reader(self.values)
+        return self._resolved(self._real_readers, vrs, self._real_reader)(self.values)
 
     def _real_reader(self, vrs: tuple):
         """A function from self.values to the list of the Reals `vrs` (a list: pythonfmu
@@ -184,23 +180,14 @@ class AuvmsSlave(Fmi2Slave):
         except KeyError as error:
             raise TypeError(f"Variable with valueReference={error.args[0]} is not of type "
                             "Real!") from None
-        if len(names) > 1:
-            pick = operator.itemgetter(*names)
+        pick = operator.itemgetter(*names) if len(names) > 1 else None
 
-            def reader(values):
-                return list(pick(values))
-        else:
-            def reader(values):
-                return [values[name] for name in names]
-        if len(self._real_readers) < self.EXCHANGE_LISTS:
-            self._real_readers[vrs] = reader
+        def reader(values):
+            return list(pick(values)) if pick else [values[name] for name in names]
         return reader
 
     def set_real(self, vrs, values) -> None:
-        key = tuple(vrs)
-        names = self._finite_inputs.get(key)
-        if names is None and key not in self._finite_inputs:
-            names = self._finite_input_names(key)
+        names = self._resolved(self._finite_inputs, vrs, self._finite_input_names)
         if names is not None and all(map(math.isfinite, values)):
             self.values.update(zip(names, map(float, values)))
             return
@@ -215,12 +202,20 @@ class AuvmsSlave(Fmi2Slave):
     def _finite_input_names(self, vrs: tuple) -> tuple | None:
         """The names of the Reals `vrs` if each may take any finite value, else None."""
         entries = [self._real_settable.get(vr) for vr in vrs]
-        names = None
         if all(entry is not None and entry[1] == FINITE for entry in entries):
-            names = tuple(name for name, _ in entries)
-        if len(self._finite_inputs) < self.EXCHANGE_LISTS:
-            self._finite_inputs[vrs] = names
-        return names
+            return tuple(name for name, _ in entries)
+        return None
+
+    def _resolved(self, kept: dict, vrs, resolve):
+        """resolve(tuple(vrs)), kept in `kept` per list (the first EXCHANGE_LISTS lists)."""
+        key = tuple(vrs)
+        try:
+            return kept[key]
+        except KeyError:
+            result = resolve(key)
+            if len(kept) < self.EXCHANGE_LISTS:
+                kept[key] = result
+            return result
 
     def fail(self, message: str):
         """Refuse the current FMI call: raise InvalidValue, which the FMU reports as
