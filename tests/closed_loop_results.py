@@ -12,16 +12,15 @@ import math
 
 import numpy as np
 
+from auvmslib import factories
 from auvmslib.closed_loop import simulate
-from auvmslib.control import TaskControlSettings, TaskSpaceController
-from auvmslib.controllers import LAWS, TaskController
-from auvmslib.plant import AuvmsPlantModel, PlantSettings
-from auvmslib.trajectory import Trajectory
+from auvmslib.controllers import TaskController
+from auvmslib.signals import (DISTURBANCE_ESTIMATE, END_EFFECTOR, KINETIC_ENERGY,
+                              MEASURED_END_EFFECTOR, PLANT_MEASURED, PLANT_TRUE_STATE, TASK_FORCE,
+                              THRUST_COMMANDS, THRUSTS, TORQUE_COMMANDS, TORQUES,
+                              TRAJECTORY_OUTPUTS)
 
-MEASURED_NAMES = ("x", "y", "psi", "u", "v", "r", "q1", "q2", "dq1", "dq2")
-TRAJECTORY_NAMES = ("xd", "yd", "vxd", "vyd", "axd", "ayd")
-
-# The paper's uncertain condition (parameters.md, "The paper's scenario values").
+# The paper's uncertain condition (docs/parameters.md).
 PAPER_CONDITION = dict(current_x=0.2, current_y=0.1, dist_X=10.0, dist_Y=5.0, dist_N=0.5,
                        dist_tau1=0.2, dist_tau2=0.1, noise_enabled=True, noise_seed=1,
                        noise_pos_mean=0.01, noise_pos_std=0.01,
@@ -45,43 +44,27 @@ def closed_loop_results(law: str, stop_time: float, step: float = 0.01,
                         model_scale: float = 0.8, **plant_settings) -> dict[str, np.ndarray]:
     """Run `law` ("rsiflc", "cflc", "smc", "pid") on the paper's path under the paper's
     uncertain condition (overridable through plant_settings) and return the columns."""
-    settings = PlantSettings(**{**PAPER_CONDITION, **plant_settings})
-    controller = RecordingController(TaskController(
-        LAWS[law](), TaskSpaceController(settings=TaskControlSettings(model_scale=model_scale))))
-    rows = simulate(AuvmsPlantModel(settings=settings), Trajectory(), controller, stop_time,
-                    step)
+    controller = RecordingController(factories.controller(law, {"model_scale": model_scale}))
+    rows = simulate(factories.plant_model({**PAPER_CONDITION, **plant_settings}),
+                    factories.trajectory(), controller, stop_time, step)
     n = len(rows["time"])
     columns = {"time": rows["time"]}
-    columns.update({f"trajectory.{name}": rows["desired"][:, i]
-                    for i, name in enumerate(TRAJECTORY_NAMES)})
-    for i, name in enumerate(MEASURED_NAMES):
-        columns[f"plant.{name}"] = rows["true"][:, i]
-        columns[f"plant.{name}_m"] = rows["measured"][:, i]
-    columns["plant.ee_x"], columns["plant.ee_y"] = rows["ee"].T
-    columns["plant.ee_vx"], columns["plant.ee_vy"] = rows["ee_v"].T
-    columns["plant.kinetic_energy"] = rows["kinetic_energy"]
-    for i in range(4):
-        columns[f"plant.thrust_{i + 1}"] = rows["thrust"][:, i]
-    for i in range(2):
-        columns[f"plant.tau_{i + 1}"] = rows["torque"][:, i]
-
-    def delayed(values: list[np.ndarray], width: int) -> np.ndarray:
-        """Controller outputs as the master reports them: row k = output of call k - 1."""
-        table = np.zeros((n, width))
-        table[1:] = np.array(values)[: n - 1]
-        return table
-
-    outputs = controller.outputs
-    for prefix, attribute, width in (("thrust_cmd_", "thrust", 4), ("tau_cmd_", "torque", 2)):
-        table = delayed([getattr(o, attribute) for o in outputs], width)
-        for i in range(width):
-            columns[f"controller.{prefix}{i + 1}"] = table[:, i]
-    for names, attribute in ((("fx_task", "fy_task"), "task_force"),
-                             (("ee_x_m", "ee_y_m"), "ee_measured"),
-                             (("dist_est_x", "dist_est_y"), "dist_est")):
-        table = delayed([getattr(o, attribute) for o in outputs], 2)
-        for i, name in enumerate(names):
-            columns[f"controller.{name}"] = table[:, i]
+    for component, signals, table in (
+            ("trajectory", TRAJECTORY_OUTPUTS, rows["desired"]),
+            ("plant", PLANT_TRUE_STATE, rows["true"]), ("plant", PLANT_MEASURED, rows["measured"]),
+            ("plant", END_EFFECTOR, np.hstack([rows["ee"], rows["ee_v"]])),
+            ("plant", (KINETIC_ENERGY,), rows["kinetic_energy"][:, None]),
+            ("plant", THRUSTS, rows["thrust"]), ("plant", TORQUES, rows["torque"])):
+        columns.update({f"{component}.{signal.name}": table[:, i]
+                        for i, signal in enumerate(signals)})
+    # Controller outputs as the master reports them: row k = output of call k - 1.
+    for signals, attribute in ((THRUST_COMMANDS, "thrust"), (TORQUE_COMMANDS, "torque"),
+                               (TASK_FORCE, "task_force"), (MEASURED_END_EFFECTOR, "ee_measured"),
+                               (DISTURBANCE_ESTIMATE, "dist_est")):
+        table = np.zeros((n, len(signals)))
+        table[1:] = np.array([getattr(o, attribute) for o in controller.outputs])[: n - 1]
+        columns.update({f"controller.{signal.name}": table[:, i]
+                        for i, signal in enumerate(signals)})
     return columns
 
 

@@ -1,10 +1,11 @@
 """FMI glue shared by every FMU of the project (pythonfmu adapter base class).
 
-It declares variables with units and descriptions, refuses invalid values at the moment the
-host sets them (fmi2Error plus a log message naming the variable and the value), turns model
-errors inside a step into fmi2Error with their message, saves and restores the complete
-state of an FMU (fmi2Get/SetFMUstate, serialized as JSON), and completes the modelDescription
-that pythonfmu writes (units, UnitDefinitions, ModelStructure/InitialUnknowns).
+It declares the variables of the FMU's table (auvmslib.interface.fmu_variables) with units
+and descriptions, refuses invalid values at the moment the host sets them (fmi2Error plus a
+log message naming the variable and the value), turns model errors inside a step into
+fmi2Error with their message, saves and restores the complete state of an FMU
+(fmi2Get/SetFMUstate, serialized as JSON), and completes the modelDescription that pythonfmu
+writes (units, UnitDefinitions, ModelStructure/InitialUnknowns).
 
 How a refusal becomes fmi2Error: pythonfmu reports any Python exception as fmi2Fatal and
 releases the slave object, so a refusal must not leave Python as an exception. Each FMI entry
@@ -21,37 +22,14 @@ import operator
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real
 
-from auvmslib.parameters import NONNEGATIVE, POSITIVE, REQUIREMENT_TEXT, FINITE
-
-# SI base-unit exponents of every unit the project's FMUs declare (FMI 2.0 BaseUnit).
-UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
-    "1": {},
-    "m": {"m": 1},
-    "m/s": {"m": 1, "s": -1},
-    "m/s2": {"m": 1, "s": -2},
-    "rad": {"rad": 1},
-    "rad/s": {"rad": 1, "s": -1},
-    "rad/s2": {"rad": 1, "s": -2},
-    "s": {"s": 1},
-    "1/s": {"s": -1},
-    "1/s2": {"s": -2},
-    "kg": {"kg": 1},
-    "kg/s": {"kg": 1, "s": -1},
-    "kg/m": {"kg": 1, "m": -1},
-    "kg/m3": {"kg": 1, "m": -3},
-    "kg.m2": {"kg": 1, "m": 2},
-    "kg.m2/s": {"kg": 1, "m": 2, "s": -1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "J": {"kg": 1, "m": 2, "s": -2},
-    "N/m": {"kg": 1, "s": -2},
-    "N.s/m": {"kg": 1, "s": -1},
-    "N/(m.s)": {"kg": 1, "s": -3},
-}
-
+from auvmslib.interface import DEFAULT_EXPERIMENT, MODELS, VariableSpec, fmu_variables
+from auvmslib.parameters import FINITE, NONNEGATIVE, POSITIVE, REQUIREMENT_TEXT, \
+    ParameterError
+from auvmslib.signals import UNIT_DEFINITIONS
 
 # Prefix of a refusal's log message; must equal REFUSAL_MARKER in native/auvms_fmi2_shim.c.
 REFUSAL_MARKER = "[auvms-refused] "
@@ -97,7 +75,11 @@ def _make_refusable(cls, include_inherited: bool = False) -> None:
 
 
 class AuvmsSlave(Fmi2Slave):
-    """Base of the project's FMUs: declare() variables, implement step(t, h)."""
+    """Base of the project's FMUs: declare the variables, implement step(t, h).
+
+    A model of auvmslib.interface.MODELS (the adapter's class name is its model name) takes
+    its description, default experiment and variables from there; another one declare()s
+    its variables itself."""
 
     author = "AUVMS co-simulation project"
     license = "MIT"
@@ -113,6 +95,7 @@ class AuvmsSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.values: dict[str, float | int | bool] = {}
         self.units: dict[str, str] = {}
+        self.parameter_names: list[str] = []
         # Real variables by value reference, for get_real and set_real (called every step).
         self._real_names: dict[int, str] = {}
         self._real_settable: dict[int, tuple[str, str]] = {}  # vr -> (name, requirement)
@@ -120,35 +103,50 @@ class AuvmsSlave(Fmi2Slave):
         # that any finite value may take (None: some need the per-value check).
         self._real_readers: dict[tuple, object] = {}
         self._finite_inputs: dict[tuple, tuple | None] = {}
+        if self.modelName in MODELS:
+            self.description = MODELS[self.modelName].description
+            self.default_experiment = DefaultExperiment(
+                start_time=DEFAULT_EXPERIMENT.start, stop_time=DEFAULT_EXPERIMENT.stop,
+                step_size=DEFAULT_EXPERIMENT.step)
+            for spec in fmu_variables(self.modelName):  # value reference = index
+                self.declare(spec)
 
     # -- declaring variables ---------------------------------------------------------------
-    def declare(self, name: str, causality: Fmi2Causality, start, unit: str = "",
-                description: str = "", requirement: str = FINITE) -> None:
-        """Register a Real, Integer or Boolean (by the type of `start`) stored in self.values."""
-        if unit and unit not in UNIT_DEFINITIONS:
-            raise KeyError(f"unit {unit!r} of {name} has no definition in UNIT_DEFINITIONS")
-        variability = None
+
+    def declare(self, spec: VariableSpec) -> None:
+        """Register one Real, Integer or Boolean variable, its value stored in self.values."""
+        kind = {"Real": Real, "Integer": Integer, "Boolean": Boolean}[spec.type]
+        name, causality = spec.name, Fmi2Causality[spec.causality]
+        self.values[name] = spec.start
+        if spec.unit:
+            self.units[name] = spec.unit
         if causality == Fmi2Causality.parameter:
-            variability = Fmi2Variability.fixed
-        elif isinstance(start, (bool, int)) and causality == Fmi2Causality.output:
-            variability = Fmi2Variability.discrete
-        kind = Boolean if isinstance(start, bool) else Integer if isinstance(start, int) else Real
-        self.values[name] = start
-        if unit:
-            self.units[name] = unit
+            self.parameter_names.append(name)
         setter = None
         if causality != Fmi2Causality.output:
-            def setter(value, name=name, kind=kind):
+            def setter(value, name=name, kind=kind, requirement=spec.requirement):
                 self.values[name] = self._checked(name, value, kind, requirement)
-        declared_start = None if causality == Fmi2Causality.output else start
-        variable = kind(name, causality=causality, variability=variability,
-                        description=description or None, start=declared_start,
+        variable = kind(name, causality=causality,
+                        variability=Fmi2Variability[spec.variability],
+                        description=spec.description or None, start=spec.declared_start,
                         getter=lambda name=name: self.values[name], setter=setter)
         self.register_variable(variable)
         if kind is Real:
             self._real_names[variable.value_reference] = name
             if setter is not None:
-                self._real_settable[variable.value_reference] = (name, requirement)
+                self._real_settable[variable.value_reference] = (name, spec.requirement)
+
+    def parameter_values(self) -> dict[str, float | int | bool]:
+        """The current value of every parameter, by name."""
+        return {name: self.values[name] for name in self.parameter_names}
+
+    def from_parameters(self, factory, *args):
+        """factory(*args, self.parameter_values()): a model object (auvmslib.factories);
+        a value the model refuses fails the current FMI call."""
+        try:
+            return factory(*args, self.parameter_values())
+        except ParameterError as error:
+            self.fail(str(error))
 
     def _checked(self, name: str, value, kind, requirement: str):
         if kind is Boolean:

@@ -1,7 +1,7 @@
 """Task-space control machinery shared by the four controllers (one implementation for all).
 
 From the measured state it computes the end effector's position and velocity, the nominal
-model's operational-space terms (Khatib's form, paper-notes.md):
+model's operational-space terms (Khatib's form, docs/paper.md):
 
     M_mu = (J M^-1 J^T)^-1                          task inertia
     H    = M_mu (J M^-1 n(q, qd) - Jdot qd)         task bias, (C_mu + D_mu) mud + G_mu + F_mu
@@ -23,7 +23,7 @@ arithmetic on tuples of floats (numpy's per-call cost would dominate).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -195,7 +195,3 @@ class TaskSpaceController:
                                      for b0, b1, b2 in self.B_pinv]),
                        torque=(_clip(tau[3], p.torque_max), _clip(tau[4], p.torque_max)))
 
-
-def nominal_parameters(values: dict) -> PlantParameters:
-    """PlantParameters with the nominal-model fields taken from `values` (others default)."""
-    return replace(PlantParameters(), **{name: values[name] for name in NOMINAL_MODEL_PARAMETERS})

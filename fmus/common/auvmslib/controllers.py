@@ -39,7 +39,7 @@ class RsiflcSettings:
 
 class RsiflcLaw:
     """Robust single-input fuzzy logic control, eqs. (24), (27), (35), (36), with the
-    disturbance estimator corrected as in paper-notes.md so that
+    disturbance estimator corrected as in docs/paper.md so that
     d(taudis_hat)/dt = Gamma M_mu^-1 (tau_dis - taudis_hat)."""
 
     Settings = RsiflcSettings
@@ -166,9 +166,6 @@ class PidLaw:
             integrated.append(integral[i] + step * ts.e[i] if integrate else integral[i])
         self.state = {"integral_e": tuple(integrated)}
         return tuple(force), (0.0, 0.0)
-
-
-LAWS = {"rsiflc": RsiflcLaw, "cflc": CflcLaw, "smc": SmcLaw, "pid": PidLaw}
 
 
 @dataclass

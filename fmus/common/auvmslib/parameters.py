@@ -1,4 +1,4 @@
-"""Physical parameters of the planar AUVMS (defaults and their sources: shared/design/parameters.md).
+"""Physical parameters of the planar AUVMS (defaults and their sources: docs/parameters.md).
 
 Every field is an FMU parameter of the plant under the same name. Quantities that follow from
 the geometry by a formula (link inertia, link added mass) are computed here, not stored, so
@@ -63,7 +63,8 @@ class PlantParameters:
     Ca2: float = param_field(1.0, "1", "transverse added-mass coefficient of link 2", NONNEGATIVE)
     Cd1: float = param_field(1.0, "1", "cross-flow drag coefficient of link 1", NONNEGATIVE)
     Cd2: float = param_field(1.0, "1", "cross-flow drag coefficient of link 2", NONNEGATIVE)
-    # Thrusters (interfaces.md): T1, T2 at (0, +-thruster_y) along x_b; T3, T4 at (+-thruster_x, 0) along y_b.
+    # Thrusters (docs/interfaces.md): T1, T2 at (0, +-thruster_y) along x_b; T3, T4 at
+    # (+-thruster_x, 0) along y_b.
     thruster_x: float = param_field(0.35, "m", "longitudinal offset of the lateral thrusters T3, T4",
                                NONNEGATIVE)
     thruster_y: float = param_field(0.2, "m", "lateral offset of the surge thrusters T1, T2", NONNEGATIVE)
@@ -80,7 +81,7 @@ class PlantParameters:
     max_turn_per_substep: float = param_field(0.02, "rad", "longest rotation of any body in one sub-step",
                                          POSITIVE)
 
-    # -- derived geometry (formulas of parameters.md) -------------------------------------
+    # -- derived geometry (formulas of docs/parameters.md) -------------------------------------
     @property
     def link_inertias(self) -> tuple[float, float]:
         """Rigid yaw inertia of each link about its centre of mass, m (3 r^2 + l^2) / 12."""

@@ -1,10 +1,10 @@
 """Desired end-effector motion in the inertial frame: the paper's loop, a circle, a set point.
 
-The loop is Londhe et al. 2016, eqs. (47)-(48), read as corrected in
-shared/design/paper-notes.md ("Trajectory"): six 30 s segments, each either a circular arc
-that turns 90 deg at 3 deg/s (the paper's angles are in degrees) or a cubic rest-to-rest
-blend p0 + (3 D / T^2) s^2 - (2 D / T^3) s^3 with the exact coefficients (the paper prints
-them rounded, and the last y segment with 7.4074e-4 instead of 7.4074e-5):
+The loop is Londhe et al. 2016, eqs. (47)-(48), read as corrected in docs/paper.md: six 30 s
+segments, each either a circular arc that turns 90 deg at 3 deg/s (the paper's angles are in
+degrees) or a cubic rest-to-rest blend p0 + (3 D / T^2) s^2 - (2 D / T^3) s^3 with the exact
+coefficients (the paper prints them rounded, and the last y segment with 7.4074e-4 instead of
+7.4074e-5):
 
 | t [s]     | segment                                                | end point   |
 |-----------|--------------------------------------------------------|-------------|

@@ -1,10 +1,11 @@
-"""SmcController FMU: Sliding-mode task-space controller (thin adapter; the law is auvmslib.controllers.SmcLaw)."""
+"""SmcController FMU: Sliding-mode task-space controller.
+
+A thin adapter: the FMI glue is TaskControllerSlave, the law auvmslib.controllers.SmcLaw
+(registry key "smc", auvmslib.interface.CONTROLLERS).
+"""
 from auvmsfmi.controller_slave import TaskControllerSlave
-from auvmslib.controllers import SmcLaw
 
 
 class SmcController(TaskControllerSlave):
-    description = "Sliding-mode task-space controller of the planar AUVMS end effector (Londhe et al. 2016, eq. 51)"
-
     def __init__(self, **kwargs):
-        super().__init__(law=SmcLaw, **kwargs)
+        super().__init__("smc", **kwargs)
