@@ -7,7 +7,7 @@
 In one run on one machine it measures, per controller, several repetitions each in a fresh
 process (so every figure starts cold and peak memory is the run's own):
 - cosim:     the SSP system (build/ssp/<controller>.ssp, set 'paper') through the FMUs and our
-             master (orchestration/ssp_master.py);
+             master (orchestration/ssp/master.py);
 - inprocess: the same closed loop from the model and controller libraries directly
              (orchestration/in_process.py, auvmslib.closed_loop: same integrator, same step,
              same Jacobi exchange, no FMI), the floor that FMI overhead is measured from;
@@ -44,12 +44,23 @@ if __name__ == "__main__":
     from orchestration.bootstrap import ensure_environment
     ensure_environment()
 
-from orchestration.bootstrap import PROJECT_ROOT
+from fmpy import read_model_description
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
 
-CONTROLLERS = ("rsiflc", "cflc", "smc", "pid")
-SCENARIO = "paper"
+from auvmslib.closed_loop import simulate as simulate_in_process
+from auvmslib.interface import CONTROLLERS, PAPER_SCENARIO, PLANT, PLANT_COMPONENT, column
+
+from orchestration.build import build_all
+from orchestration.in_process import closed_loop_objects
+from orchestration.paths import PROJECT_ROOT, RESULTS_DIR, ssp_path
+from orchestration.ssp.master import simulate
+from orchestration.ssp.reader import SspSystem
+
+SCENARIO = PAPER_SCENARIO
 KINDS = ("cosim", "inprocess", "libcosim")
-DEFAULT_JSON = PROJECT_ROOT / "results" / "bench" / "bench.json"
+DEFAULT_JSON = RESULTS_DIR / "bench" / "bench.json"
 FORMAT_VERSION = 1
 CHILD_FLAG = "--child"
 
@@ -76,37 +87,25 @@ class _Timers:
                 seconds[label] += clock() - started
         return timed
 
+    def fmi_call(self, component: str, name: str, function):
+        """The master's instrument: every FMI call of the stepping loop timed, doStep per
+        component, get/set per function."""
+        return self.wrap(f"doStep {component}" if name == "fmi2DoStep" else name[4:], function)
+
 
 def _measure_cosim(controller: str, stop_time: float, breakdown: bool) -> dict:
-    from orchestration import ssp_master
-    from orchestration.ssp_build import ssp_path
     timers = _Timers()
-    if breakdown:
-        # Time every FMI function the master calls on each instance (instrumentation only).
-        instantiate = ssp_master._Run._instantiate
-
-        def instrumented(run, component):
-            fmu = instantiate(run, component)
-            for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetInteger",
-                         "fmi2SetInteger", "fmi2GetBoolean", "fmi2SetBoolean"):
-                label = "doStep " + component.name if name == "fmi2DoStep" else name[4:]
-                # The master calls the ctypes functions of fmu.dll directly.
-                setattr(fmu.dll, name, timers.wrap(label, getattr(fmu.dll, name)))
-            return fmu
-        ssp_master._Run._instantiate = instrumented
-    with ssp_master.SspSystem(ssp_path(controller)) as system:
+    with SspSystem(ssp_path(controller)) as system:
         started = time.perf_counter()
-        result = system.simulate(parameter_set=SCENARIO, stop_time=stop_time, progress=False)
+        result = simulate(system, parameter_set=SCENARIO, stop_time=stop_time, progress=False,
+                          instrument=timers.fmi_call if breakdown else None)
         wall = time.perf_counter() - started
     return {"wall_s": wall, "steps": len(result) - 1, "timers": dict(timers.seconds),
-            "final_ee": [float(result["plant.ee_x"][-1]), float(result["plant.ee_y"][-1])]}
+            "final_ee": [float(result[column(PLANT_COMPONENT, name)][-1])
+                         for name in ("ee_x", "ee_y")]}
 
 
 def _measure_inprocess(controller: str, stop_time: float, breakdown: bool) -> dict:
-    from orchestration.in_process import closed_loop_objects
-    from orchestration.ssp_build import ssp_path
-    from orchestration.ssp_master import SspSystem
-    from auvmslib.closed_loop import simulate
     with SspSystem(ssp_path(controller)) as system:
         values, step = system.parameter_values(SCENARIO), system.step_size
     plant, trajectory, law = closed_loop_objects(controller, values)
@@ -116,19 +115,13 @@ def _measure_inprocess(controller: str, stop_time: float, breakdown: bool) -> di
         law.step = timers.wrap("controller", law.step)
         trajectory.desired_values = timers.wrap("trajectory", trajectory.desired_values)
     started = time.perf_counter()
-    rows = simulate(plant, trajectory, law, stop_time, step)
+    rows = simulate_in_process(plant, trajectory, law, stop_time, step)
     wall = time.perf_counter() - started
     return {"wall_s": wall, "steps": len(rows["time"]) - 1, "timers": dict(timers.seconds),
             "final_ee": [float(v) for v in rows["ee"][-1]]}
 
 
 def _measure_libcosim(controller: str, stop_time: float, breakdown: bool) -> dict:
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
-    from fmpy import read_model_description
-    from orchestration.ssp_build import ssp_path
-    from orchestration.ssp_master import SspSystem
     with SspSystem(ssp_path(controller)) as system:
         step = system.step_size
     n_steps = round(stop_time / step)
@@ -142,9 +135,9 @@ def _measure_libcosim(controller: str, stop_time: float, breakdown: bool) -> dic
         started = time.perf_counter()
         execution.step(n_steps)
         wall = time.perf_counter() - started
-        plant = execution.slave_index_from_instance_name("plant")
+        plant = execution.slave_index_from_instance_name(PLANT_COMPONENT)
         references = {v.name: v.valueReference for v in read_model_description(
-            f"{folder}/resources/AuvmsPlant.fmu").modelVariables}
+            f"{folder}/resources/{PLANT.name}.fmu").modelVariables}
         final = [observer.last_real_values(plant, [references[name]])[0]
                  for name in ("ee_x", "ee_y")]
     return {"wall_s": wall, "steps": n_steps, "timers": {}, "final_ee": final}
@@ -287,7 +280,7 @@ def _positive_float(text: str) -> float:
 
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bench.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument("-c", "--controller", action="append", choices=CONTROLLERS,
+    parser.add_argument("-c", "--controller", action="append", choices=tuple(CONTROLLERS),
                         help="controller to measure (repeatable; default: all four)")
     parser.add_argument("--repeat", type=_positive_int, default=3,
                         help="repetitions of each measurement (default 3)")
@@ -302,7 +295,6 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def run_benchmark(args) -> dict:
-    from orchestration.build import build_all
     build_all(quiet=True)
     controllers = args.controller or list(CONTROLLERS)
     kinds = [k for k in KINDS if not (k == "libcosim" and "libcosim" in args.skip)]

@@ -23,7 +23,8 @@ import sys
 import tomllib
 from pathlib import Path
 
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
+from orchestration.paths import PROJECT_ROOT
+
 VENV_DIR = PROJECT_ROOT / ".venv"
 STAMP_FILE = VENV_DIR / "auvms-requirements.sha256"
 

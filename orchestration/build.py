@@ -28,13 +28,15 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
-FMU_DIR = PROJECT_ROOT / "build" / "fmus"
+from auvmslib.interface import MODELS
+
+from orchestration.paths import (FMU_DIR, LIBRARY_DIR, LIBRARY_PACKAGES, NATIVE_DIR,
+                                 PROJECT_ROOT, fmu_path)
+from orchestration.ssp.builder import build_ssps
+
 # Bundled into every FMU, identical for all of them (one module cache per process).
-BUNDLED_PACKAGES = (PROJECT_ROOT / "fmus" / "common" / "auvmslib",
-                    PROJECT_ROOT / "fmus" / "common" / "auvmsfmi")
-NATIVE_DIR = PROJECT_ROOT / "build" / "native"
-SHIM_SOURCE = PROJECT_ROOT / "fmus" / "common" / "native" / "auvms_fmi2_shim.c"
+BUNDLED_PACKAGES = tuple(LIBRARY_DIR / package for package in LIBRARY_PACKAGES)
+SHIM_SOURCE = LIBRARY_DIR / "native" / "auvms_fmi2_shim.c"
 SHIM_BINARY = NATIVE_DIR / "auvms_fmi2_shim.so"
 SHIM_FLAGS = ("-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-std=gnu11", "-Wall",
               "-Wextra", "-Werror")
@@ -47,17 +49,10 @@ RUNTIME_NOTE = "documentation/python-runtime.txt"
 # (AuvmsSlave._get_fmu_state and the serialization hooks in auvmsfmi/slave.py).
 PYTHONFMU_OPTIONS = ("--handle-state", "--serialize-state")
 
-# Model name -> adapter script. The model name is the adapter's class name.
-FMU_SOURCES: dict[str, Path] = {
-    "AuvmsPlant": PROJECT_ROOT / "fmus" / "plant" / "AuvmsPlant.py",
-    "TaskTrajectory": PROJECT_ROOT / "fmus" / "trajectory" / "TaskTrajectory.py",
-    **{f"{law}Controller": PROJECT_ROOT / "fmus" / "controller" / law / f"{law}Controller.py"
-       for law in ("Rsiflc", "Cflc", "Smc", "Pid")},
-}
-
-
-def fmu_path(model_name: str) -> Path:
-    return FMU_DIR / f"{model_name}.fmu"
+# Model name -> adapter script (auvmslib.interface.MODELS; the model name is the adapter's
+# class name).
+FMU_SOURCES: dict[str, Path] = {name: PROJECT_ROOT / model.adapter
+                                for name, model in MODELS.items()}
 
 
 def _source_files(script: Path) -> list[Path]:
@@ -189,7 +184,7 @@ def build_fmu(model_name: str) -> Path:
     command = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(FMU_DIR),
                *PYTHONFMU_OPTIONS, *[str(p) for p in BUNDLED_PACKAGES]]
     result = subprocess.run(command, capture_output=True, text=True,
-                            env={"PYTHONPATH": str(PROJECT_ROOT / "fmus" / "common"),
+                            env={"PYTHONPATH": str(LIBRARY_DIR),
                                  "PATH": "/usr/bin:/bin"})
     if result.returncode != 0 or not target.exists():
         raise RuntimeError(f"building {model_name} failed:\n{result.stdout}{result.stderr}")
@@ -200,13 +195,12 @@ def build_fmu(model_name: str) -> Path:
 
 def build_all(force: bool = False, quiet: bool = False) -> list[Path]:
     """Build every stale FMU (all with force), then the SSP archives that contain them
-    (build/ssp/, orchestration/ssp_build.py); returns the paths of all FMUs."""
+    (build/ssp/, orchestration/ssp/builder.py); returns the paths of all FMUs."""
     for model_name in FMU_SOURCES:
         if force or is_stale(model_name):
             if not quiet:
                 print(f"[build] {model_name}.fmu", file=sys.stderr, flush=True)
             build_fmu(model_name)
-    from orchestration.ssp_build import build_ssps  # imported here: ssp_build imports this module
     build_ssps(force=force, quiet=quiet)
     return [fmu_path(name) for name in FMU_SOURCES]
 

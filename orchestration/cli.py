@@ -16,20 +16,17 @@ import argparse
 import math
 import os
 import sys
-import time
 from pathlib import Path
 
-from orchestration.bootstrap import PROJECT_ROOT
-from orchestration.ssp_master import SspError
+from auvmslib.interface import CONTROLLERS, PAPER_SCENARIO, PARAMETER_SETS
 
-CONTROLLERS = ("rsiflc", "cflc", "smc", "pid")
-SCENARIOS = ("paper", "nominal")
-REFERENCE_DIR = PROJECT_ROOT / "regression"
-REGRESSION_STOP_TIME = 20.0
+from orchestration import runs, sweep, sweep_exec, sweep_report
+from orchestration.build import build_all
+from orchestration.errors import SspError, UsageError
+from orchestration.paths import REFERENCE_DIR, RESULTS_DIR
 
-
-class UsageError(Exception):
-    """A problem with what the user asked for: printed as one line, exit code 2."""
+# The systems' parameter sets, the default (the paper's scenario) first.
+SCENARIOS = (PAPER_SCENARIO, *(s for s in PARAMETER_SETS if s != PAPER_SCENARIO))
 
 
 class _Parser(argparse.ArgumentParser):
@@ -76,9 +73,9 @@ def make_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", parser_class=_Parser)
 
     def common(p):
-        p.add_argument("-c", "--controller", action="append", choices=CONTROLLERS,
+        p.add_argument("-c", "--controller", action="append", choices=tuple(CONTROLLERS),
                        help="controller to run (repeatable; default: all four)")
-        p.add_argument("-s", "--scenario", default="paper", choices=SCENARIOS,
+        p.add_argument("-s", "--scenario", default=PAPER_SCENARIO, choices=SCENARIOS,
                        help="parameter set of the SSP systems: 'paper' (current, disturbance, "
                             "noise, 80%% model; Section V-C) or 'nominal' (default: paper)")
         p.add_argument("--stop-time", type=_positive, help="simulated seconds (default: the "
@@ -109,121 +106,50 @@ def make_parser() -> argparse.ArgumentParser:
                          help="write the references from this run instead of comparing")
     regress.set_defaults(scenario=None)  # all scenarios unless one is named
     commands.add_parser("build", help="build the stale FMUs and SSP archives")
-    from orchestration.sweep import add_arguments as sweep_arguments
-    sweep = commands.add_parser("sweep", help="parameter sweeps / Monte Carlo (presets of "
+    study = commands.add_parser("sweep", help="parameter sweeps / Monte Carlo (presets of "
                                 "Figs. 15, 16); results/sweeps/<study>/")
-    common(sweep)
-    sweep_arguments(sweep)
+    common(study)
+    sweep.add_arguments(study)
     return parser
 
 
-def _simulate(ssp: Path, args, overrides: dict | None = None) -> "np.ndarray":
-    from orchestration.ssp_master import SspSystem
-    if not args.quiet:
-        print(f"[run] {ssp.name}: scenario '{args.scenario}'", file=sys.stderr, flush=True)
-    with SspSystem(ssp) as system:
-        return system.simulate(parameter_set=args.scenario,
-                               parameters={**dict(args.set), **(overrides or {})},
-                               stop_time=args.stop_time, step_size=args.step,
-                               progress=not args.quiet)
-
-
-def _simulate_to_csv(ssp: Path, scenario: str, parameters: dict, stop_time, step,
-                     csv_path: Path, progress: bool = False) -> "np.ndarray":
-    """Run one system and write its CSV (in a worker process, or in this one)."""
-    from orchestration.ssp_master import SspSystem, write_csv
-    with SspSystem(ssp) as system:
-        result = system.simulate(parameter_set=scenario, parameters=parameters,
-                                 stop_time=stop_time, step_size=step, progress=progress)
-    write_csv(result, csv_path)
-    return result
-
-
-def _simulate_all(systems: dict[str, Path], args, folder: Path) -> dict[str, "np.ndarray"]:
-    """Every system's run, written to folder/<name>.csv, in `args.jobs` worker processes at
-    once (runs are deterministic, so the results equal those of one process)."""
-    jobs = min(args.jobs, len(systems))
-    if jobs == 1:
-        results = {}
-        for name, path in systems.items():
-            if not args.quiet:
-                print(f"[run] {path.name}: scenario '{args.scenario}'", file=sys.stderr,
-                      flush=True)
-            results[name] = _simulate_to_csv(path, args.scenario, dict(args.set),
-                                             args.stop_time, args.step, folder / f"{name}.csv",
-                                             progress=not args.quiet)
-        return results
-    from concurrent.futures import ProcessPoolExecutor
-    from multiprocessing import get_context
-    started = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-        futures = {name: pool.submit(_simulate_to_csv, path, args.scenario, dict(args.set),
-                                     args.stop_time, args.step, folder / f"{name}.csv")
-                   for name, path in systems.items()}
-        if not args.quiet:
-            print(f"[run] {', '.join(systems)}: scenario '{args.scenario}', {jobs} processes",
-                  file=sys.stderr, flush=True)
-        results = {}
-        for name, future in futures.items():
-            results[name] = future.result()
-            if not args.quiet:
-                print(f"[run] {name} done after {time.perf_counter() - started:.1f} s",
-                      file=sys.stderr, flush=True)
-    return results
-
-
-def _systems(args) -> dict[str, Path]:
-    from orchestration.ssp_build import ssp_path
-    if getattr(args, "ssp", None):
-        return {path.stem: path for path in args.ssp}
-    return {name: ssp_path(name) for name in (args.controller or CONTROLLERS)}
-
-
 def command_run(args) -> int:
-    from orchestration.figures import write_figures
-    from orchestration.metrics import controller_metrics
-    from orchestration.report import atomic_output_dir, write_report
-    systems = _systems(args)
-    output = args.output or PROJECT_ROOT / "results" / args.scenario
-    started = time.perf_counter()
-    with atomic_output_dir(output) as folder:
-        results = _simulate_all(systems, args, folder)
-        metrics = {name: controller_metrics(result) for name, result in results.items()}
-        figures = write_figures(results, folder)
-        write_report(metrics, folder, args.scenario, "every 0.9 s (about 200 points, as the "
-                     "paper's L2/RMS suggests) and every communication step", figure_paths=figures)
-    if not args.quiet:
-        print(f"[run] wrote {output} in {time.perf_counter() - started:.1f} s", file=sys.stderr)
-    print(output / "report.md")
+    systems = runs.named_systems(args.controller, getattr(args, "ssp", None))
+    output = args.output or RESULTS_DIR / args.scenario
+    print(runs.compare_scenario(systems, args.scenario, dict(args.set), args.stop_time,
+                                args.step, args.jobs, output, args.quiet))
     return 0
 
 
 def command_regress(args) -> int:
-    from orchestration.regression import SENSITIVITY_PERTURBATION, compare_to_reference, \
-        format_differences, rounding_sensitivity, write_reference
-    args.stop_time = args.stop_time or REGRESSION_STOP_TIME
-    failures = 0
-    for scenario in ([args.scenario] if args.scenario else SCENARIOS):
-        args.scenario = scenario
-        for name, path in _systems(args).items():
-            result = _simulate(path, args)
-            if args.update:
-                twin = _simulate(path, args, {"plant.x0": float(result["plant.x"][0])
-                                              * (1 + SENSITIVITY_PERTURBATION)})
-                sensitivity = rounding_sensitivity(result, twin)
-                if sensitivity:
-                    print(f"{scenario}/{name}: compared statistically: {sensitivity}")
-                for written in write_reference(result, scenario, name, args.references,
-                                               sensitivity=sensitivity):
-                    print(f"wrote {written}")
-                continue
-            differences = compare_to_reference(result, scenario, name, args.references)
-            status = "ok" if not differences else f"{len(differences)} differences"
-            print(f"{scenario}/{name}: {status}")
-            if differences:
-                print(format_differences(differences))
-                failures += 1
-    return 1 if failures else 0
+    scenarios = [args.scenario] if args.scenario else SCENARIOS
+    return runs.regress(runs.named_systems(args.controller), scenarios, dict(args.set),
+                        args.stop_time, args.step, args.references, args.update, args.quiet)
+
+
+def command_sweep(args) -> int:
+    study = sweep.define_study(args)
+    sweep.check_execution_options(args)
+    specs = sweep.expand(study)
+    if args.dry_run:
+        for spec in specs:
+            print(spec.key, spec.system, dict(spec.overrides))
+        print(f"{len(specs)} runs", flush=True)
+        return 0
+    done = sweep_exec.run_study(study, specs, jobs=args.jobs, scheduler=args.scheduler,
+                                retry_failed=args.retry_failed, timeout=args.timeout,
+                                quiet=args.quiet)
+    if done.interrupted:
+        return 130
+    written = sweep_report.write_report(study, specs, done.table, study.folder, args.metric)
+    summary = next(p for p in written if p.name == "summary.md")
+    print(f"{summary}: {done.executed} runs executed ({done.failed} failed), {done.skipped} "
+          f"skipped as already done; {done.succeeded(specs)}/{len(specs)} runs of the study "
+          "succeeded")
+    return 0
+
+
+COMMANDS = {"run": command_run, "regress": command_regress, "sweep": command_sweep}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -232,13 +158,10 @@ def main(argv: list[str] | None = None) -> int:
         argv.insert(0, "run")
     try:
         args = make_parser().parse_args(argv)
-        from orchestration.build import build_all
         build_all(quiet=getattr(args, "quiet", False))
         if args.command == "build":
             return 0
-        from orchestration.sweep import command_sweep
-        return {"run": command_run, "regress": command_regress,
-                "sweep": command_sweep}[args.command](args)
+        return COMMANDS[args.command](args)
     except KeyboardInterrupt:
         print("error: interrupted; no results were written", file=sys.stderr)
         return 130

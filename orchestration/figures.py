@@ -1,10 +1,11 @@
 """The paper's Figs. 9-14 for several controllers overlaid, as PNG files.
 
 Each `figN_*` function takes {controller: results} (results as in orchestration.metrics: a
-mapping column -> 1-D array with "time", or the master's structured array) and returns a matplotlib Figure; `write_figures`
-saves all of them. Figures are built with the object-oriented API on the Agg canvas (no
-pyplot state, no display needed). Long runs are thinned for drawing only, keeping each
-interval's minimum and maximum so that spikes stay visible; the metrics never see this.
+mapping column -> 1-D array with "time", or the master's structured array) and returns a
+matplotlib Figure; `write_figures` saves all of them. Figures are built with the
+object-oriented API on the Agg canvas (no pyplot state, no display needed). Long runs are
+thinned for drawing only, keeping each interval's minimum and maximum so that spikes stay
+visible; the metrics never see this.
 """
 from __future__ import annotations
 
@@ -16,30 +17,23 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from .metrics import (CONTROLLER_LABELS, TABLE_IV_CONTROLLERS, Results, control_input_norm,
-                      true_error)
+from auvmslib.interface import PLANT_COMPONENT, colour, column, label
+
+from orchestration.metrics import (DESIRED_COLUMNS, TRUE_EE_COLUMNS, Results, control_input_norm,
+                                   paper_order, true_error)
 
 ResultsByController = Mapping[str, Results]
 
-# One colour per controller in every figure; controllers not listed get the default cycle.
-CONTROLLER_COLOURS = {"rsiflc": "tab:red", "cflc": "tab:blue", "smc": "tab:green",
-                      "pid": "tab:orange"}
 # Points per drawn line; about twice the pixel width of a panel.
 MAX_PLOT_POINTS = 3000
 DPI = 100
 
 
-def _label(controller: str) -> str:
-    return CONTROLLER_LABELS.get(controller, controller)
-
-
 def _ordered(results_by_controller: ResultsByController) -> list[str]:
-    """Paper order first (CFLC, PID, SMC, RSIFLC), then any others in the given order, so
-    that RSIFLC is drawn on top."""
+    """Paper order (metrics.paper_order), so that RSIFLC is drawn on top."""
     if not results_by_controller:
         raise ValueError("no results to plot: pass {controller name: results}")
-    known = [c for c in TABLE_IV_CONTROLLERS if c in results_by_controller]
-    return known + [c for c in results_by_controller if c not in known]
+    return paper_order(results_by_controller)
 
 
 def thin_for_plot(time: np.ndarray, values: np.ndarray,
@@ -67,8 +61,8 @@ def _plot_series(ax, results_by_controller: ResultsByController,
                  legend: bool = True) -> None:
     for controller in _ordered(results_by_controller):
         time, values = signal(results_by_controller[controller])
-        ax.plot(*thin_for_plot(time, values), label=_label(controller),
-                color=CONTROLLER_COLOURS.get(controller), linewidth=1.0)
+        ax.plot(*thin_for_plot(time, values), label=label(controller),
+                color=colour(controller), linewidth=1.0)
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
     if legend:
@@ -112,18 +106,18 @@ def fig10_task_error_norm(results_by_controller: ResultsByController) -> Figure:
 
 def fig11_vehicle_motion(results_by_controller: ResultsByController) -> Figure:
     figure, axes = _new_figure(4, "Fig. 11 Vehicle motion in the horizontal plane")
-    panels = (("plant.x", "x (m)"), ("plant.y", "y (m)"), ("plant.psi", "psi (rad)"),
-              ("plant.r", "r (rad/s)"))
-    for i, (ax, (column, ylabel)) in enumerate(zip(axes, panels)):
-        _plot_series(ax, results_by_controller, _column_signal(column), ylabel, legend=i == 0)
+    panels = (("x", "x (m)"), ("y", "y (m)"), ("psi", "psi (rad)"), ("r", "r (rad/s)"))
+    for i, (ax, (name, ylabel)) in enumerate(zip(axes, panels)):
+        _plot_series(ax, results_by_controller, _column_signal(column(PLANT_COMPONENT, name)),
+                     ylabel, legend=i == 0)
     return figure
 
 
 def fig12_joint_angles(results_by_controller: ResultsByController) -> Figure:
     figure, axes = _new_figure(2, "Fig. 12 Joint angles")
-    for i, (ax, column, ylabel) in enumerate(zip(axes, ("plant.q1", "plant.q2"),
-                                                 ("q1 (rad)", "q2 (rad)"))):
-        _plot_series(ax, results_by_controller, _column_signal(column), ylabel, legend=i == 0)
+    for i, (ax, name) in enumerate(zip(axes, ("q1", "q2"))):
+        _plot_series(ax, results_by_controller, _column_signal(column(PLANT_COMPONENT, name)),
+                     f"{name} (rad)", legend=i == 0)
     return figure
 
 
@@ -151,8 +145,8 @@ def _zoom_window(results_by_controller: ResultsByController
         k = int(settled[np.argmax(error.norm[settled])])
         worst.append((float(error.norm[k]), k, results))
     norm, k, results = sorted(worst, key=lambda w: w[0])[(len(worst) - 1) // 2]
-    return (float(results["time"][k]), float(results["trajectory.xd"][k]),
-            float(results["trajectory.yd"][k]), max(3.0 * norm, 0.01))
+    return (float(results["time"][k]), float(results[DESIRED_COLUMNS["x"]][k]),
+            float(results[DESIRED_COLUMNS["y"]][k]), max(3.0 * norm, 0.01))
 
 
 def fig14_xy_path(results_by_controller: ResultsByController) -> Figure:
@@ -163,12 +157,12 @@ def fig14_xy_path(results_by_controller: ResultsByController) -> Figure:
     t_zoom, x_zoom, y_zoom, half = _zoom_window(results_by_controller)
     first = results_by_controller[_ordered(results_by_controller)[0]]
     for ax in (whole, zoom):
-        ax.plot(first["trajectory.xd"], first["trajectory.yd"], "k--", linewidth=1.0,
+        ax.plot(first[DESIRED_COLUMNS["x"]], first[DESIRED_COLUMNS["y"]], "k--", linewidth=1.0,
                 label="desired")
         for controller in _ordered(results_by_controller):
             results = results_by_controller[controller]
-            ax.plot(results["plant.ee_x"], results["plant.ee_y"], label=_label(controller),
-                    color=CONTROLLER_COLOURS.get(controller), linewidth=1.0)
+            ax.plot(results[TRUE_EE_COLUMNS["x"]], results[TRUE_EE_COLUMNS["y"]],
+                    label=label(controller), color=colour(controller), linewidth=1.0)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.grid(True, alpha=0.3)

@@ -3,8 +3,8 @@ task-space errors along x and y), the error norm of eq. (52) and the control-inp
 Fig. 9.
 
 A run's results are a mapping column name -> 1-D array (or a structured array with those
-fields, as orchestration.ssp_master returns): "time" plus "<component>.<variable>" for every
-output of the components "trajectory", "controller" and "plant", recorded at EVERY
+fields, as orchestration.ssp.master.simulate returns): "time" plus "<component>.<variable>"
+for every output of the components "trajectory", "controller" and "plant", recorded at EVERY
 communication point (output_interval 1: the measured-error alignment below relies on
 consecutive rows being consecutive steps); row k holds every output at t_k = time[k].
 
@@ -25,10 +25,14 @@ the default here is every 0.9 s (201 true-error points on 0..180 s, 200 measured
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from auvmslib import signals
+from auvmslib.interface import CONTROLLER_COMPONENT, PLANT_COMPONENT, TRAJECTORY_COMPONENT, \
+    column
 
 Results = Mapping[str, np.ndarray] | np.ndarray
 
@@ -36,11 +40,9 @@ AXES = ("x", "y")
 STATISTICS = ("me", "rms", "l2")
 STATISTIC_LABELS = {"me": "ME", "rms": "RMS", "l2": "L2"}
 ERROR_KINDS = ("true", "measured")
-# Row order of the paper's Table IV.
-TABLE_IV_CONTROLLERS = ("cflc", "pid", "smc", "rsiflc")
-CONTROLLER_LABELS = {"cflc": "CFLC", "pid": "PID", "smc": "SMC", "rsiflc": "RSIFLC"}
 
-# The paper's Table IV (m), as printed (paper-notes.md explains why it is not self-consistent).
+# The paper's Table IV (m), as printed, in its row order (docs/paper.md explains why it is
+# not self-consistent).
 PAPER_TABLE_IV = {
     "cflc": {"x": {"me": 0.0042, "rms": 0.0012, "l2": 0.0176},
              "y": {"me": 0.0023, "rms": 6.7245e-4, "l2": 0.0095}},
@@ -52,11 +54,17 @@ PAPER_TABLE_IV = {
                "y": {"me": 2.003e-4, "rms": 4.7376e-4, "l2": 0.0067}},
 }
 
-THRUST_COMMANDS = tuple(f"controller.thrust_cmd_{i}" for i in range(1, 5))
-JOINT_TORQUE_COMMANDS = ("controller.tau_cmd_1", "controller.tau_cmd_2")
-DESIRED_COLUMNS = {"x": "trajectory.xd", "y": "trajectory.yd"}
-TRUE_EE_COLUMNS = {"x": "plant.ee_x", "y": "plant.ee_y"}
-MEASURED_EE_COLUMNS = {"x": "controller.ee_x_m", "y": "controller.ee_y_m"}
+TABLE_IV_CONTROLLERS = tuple(PAPER_TABLE_IV)
+
+THRUST_COMMANDS = tuple(column(CONTROLLER_COMPONENT, name)
+                        for name in signals.names(signals.THRUST_COMMANDS))
+JOINT_TORQUE_COMMANDS = tuple(column(CONTROLLER_COMPONENT, name)
+                              for name in signals.names(signals.TORQUE_COMMANDS))
+DESIRED_COLUMNS = {"x": column(TRAJECTORY_COMPONENT, "xd"),
+                   "y": column(TRAJECTORY_COMPONENT, "yd")}
+TRUE_EE_COLUMNS = {"x": column(PLANT_COMPONENT, "ee_x"), "y": column(PLANT_COMPONENT, "ee_y")}
+MEASURED_EE_COLUMNS = {"x": column(CONTROLLER_COMPONENT, "ee_x_m"),
+                       "y": column(CONTROLLER_COMPONENT, "ee_y_m")}
 
 # Times closer than this are the same sampling instant (a master that accumulates t += h
 # drifts by far less).
@@ -119,6 +127,26 @@ class Sampling:
 PAPER_SAMPLING = Sampling("every_0.9s", 0.9, 0.0, None)
 EVERY_STEP = Sampling("every_step", None, 0.0, None)
 DEFAULT_SAMPLINGS = (PAPER_SAMPLING, EVERY_STEP)
+
+# Metrics of a run by name, as the sweeps record them (runs.csv): name -> (sampling, error
+# kind, series, statistic) of controller_metrics(), or ("control_input_norm", statistic).
+# true_norm_l2 is the default of the sweep figures: the L2 norm of ||e(t)|| (eq. 52, the true
+# end-effector error) on the paper's sampling (every 0.9 s, about 200 points on 180 s), i.e.
+# sqrt(Lx^2 + Ly^2) of the Table IV L2 columns.
+METRIC_COLUMNS = {
+    "true_norm_l2": (PAPER_SAMPLING.key, "true", "norm", "l2"),
+    "true_norm_rms": (PAPER_SAMPLING.key, "true", "norm", "rms"),
+    "true_norm_me": (PAPER_SAMPLING.key, "true", "norm", "me"),
+    "true_x_l2": (PAPER_SAMPLING.key, "true", "x", "l2"),
+    "true_y_l2": (PAPER_SAMPLING.key, "true", "y", "l2"),
+    "true_x_me": (PAPER_SAMPLING.key, "true", "x", "me"),
+    "true_y_me": (PAPER_SAMPLING.key, "true", "y", "me"),
+    "measured_norm_l2": (PAPER_SAMPLING.key, "measured", "norm", "l2"),
+    "measured_norm_rms": (PAPER_SAMPLING.key, "measured", "norm", "rms"),
+    "true_norm_rms_every_step": (EVERY_STEP.key, "true", "norm", "rms"),
+    "tau_norm_rms": ("control_input_norm", "rms"),
+    "tau_norm_max": ("control_input_norm", "max"),
+}
 
 
 @dataclass(frozen=True)
@@ -247,6 +275,14 @@ def controller_metrics(results: Results,
     }
 
 
+def paper_order(controllers: Iterable[str]) -> list[str]:
+    """The controllers in Table IV's row order (CFLC, PID, SMC, RSIFLC), then any others in
+    the order given."""
+    controllers = list(controllers)
+    return [c for c in TABLE_IV_CONTROLLERS if c in controllers] + \
+        [c for c in controllers if c not in TABLE_IV_CONTROLLERS]
+
+
 def table_iv_row(metrics: Mapping, sampling_key: str, kind: str) -> list[float]:
     """(x ME, x RMS, x L2, y ME, y RMS, y L2) of one controller's metrics."""
     try:
@@ -259,3 +295,15 @@ def table_iv_row(metrics: Mapping, sampling_key: str, kind: str) -> list[float]:
 
 def paper_table_iv_row(controller: str) -> list[float]:
     return [PAPER_TABLE_IV[controller][axis][stat] for axis in AXES for stat in STATISTICS]
+
+
+def metric_values(metrics: Mapping) -> dict[str, float]:
+    """The METRIC_COLUMNS of one run's controller_metrics()."""
+    values = {}
+    for name, where in METRIC_COLUMNS.items():
+        if where[0] == "control_input_norm":
+            values[name] = metrics["control_input_norm"][where[1]]
+        else:
+            sampling, kind, series, statistic = where
+            values[name] = metrics["samplings"][sampling][kind][series][statistic]
+    return values

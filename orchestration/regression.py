@@ -26,8 +26,6 @@ differ by up to 7 % in these).
 """
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import re
@@ -37,14 +35,19 @@ from pathlib import Path
 
 import numpy as np
 
-from .metrics import Results, Sampling, as_columns, controller_metrics
-from .report import write_text_atomic
+from auvmslib.interface import CONTROLLER_COMPONENT, PLANT_COMPONENT, TRAJECTORY_COMPONENT, \
+    column
+
+from orchestration.atomic import write_text_atomic
+from orchestration.metrics import Results, Sampling, as_columns, controller_metrics
+from orchestration.ssp.results import csv_text, read_csv
 
 REFERENCE_PERIOD = 1.0
 REFERENCE_COLUMNS = (
-    "trajectory.xd", "trajectory.yd",
-    "plant.ee_x", "plant.ee_y", "plant.x", "plant.y", "plant.psi", "plant.q1", "plant.q2",
-    "controller.ee_x_m", "controller.ee_y_m", "controller.fx_task", "controller.fy_task",
+    *(column(TRAJECTORY_COMPONENT, name) for name in ("xd", "yd")),
+    *(column(PLANT_COMPONENT, name) for name in ("ee_x", "ee_y", "x", "y", "psi", "q1", "q2")),
+    *(column(CONTROLLER_COMPONENT, name) for name in ("ee_x_m", "ee_y_m", "fx_task",
+                                                      "fy_task")),
 )
 FORMAT_VERSION = 1
 POINTWISE, STATISTICAL = "pointwise", "statistical"
@@ -68,7 +71,7 @@ POSITION_TOLERANCE = Tolerance(rtol=1e-6, atol=1e-8)
 FORCE_TOLERANCE = Tolerance(rtol=1e-6, atol=1e-6)
 EXACT = Tolerance(rtol=0.0, atol=0.0)
 STATISTICAL_TOLERANCE = Tolerance(rtol=0.25, atol=0.0)
-FORCE_COLUMNS = frozenset({"controller.fx_task", "controller.fy_task"})
+FORCE_COLUMNS = frozenset(column(CONTROLLER_COMPONENT, name) for name in ("fx_task", "fy_task"))
 
 
 def default_tolerance(variable: str) -> Tolerance:
@@ -160,16 +163,12 @@ def write_reference(results: Results, scenario: str, controller: str, folder: Pa
     pointwise (the reference is then compared statistically)."""
     json_path, csv_path = reference_paths(scenario, controller, folder)
     table = downsample(results, period, columns)
-    stream = io.StringIO()
-    writer = csv.writer(stream, lineterminator="\n")
-    writer.writerow(table)
-    writer.writerows(zip(*([repr(float(v)) for v in values] for values in table.values())))
     document = {"format": FORMAT_VERSION, "scenario": scenario, "controller": controller,
                 "sample_period": period, "columns": list(table),
                 "metrics": controller_metrics(results),
                 "comparison": ({"mode": POINTWISE} if sensitivity is None
                                else {"mode": STATISTICAL, "reason": sensitivity})}
-    write_text_atomic(csv_path, stream.getvalue())
+    write_text_atomic(csv_path, csv_text(table))
     write_text_atomic(json_path, json.dumps(document, indent=2, allow_nan=False) + "\n")
     return json_path, csv_path
 
@@ -187,13 +186,11 @@ def load_reference(scenario: str, controller: str, folder: Path
     if document.get("format") != FORMAT_VERSION:
         raise ValueError(f"{json_path} has format {document.get('format')!r}, expected "
                          f"{FORMAT_VERSION}: regenerate the reference")
-    with csv_path.open(encoding="utf-8", newline="") as stream:
-        header, *rows = list(csv.reader(stream))
-    if header != document["columns"]:
-        raise ValueError(f"{csv_path} has columns {header} but {json_path} lists "
+    columns = read_csv(csv_path)
+    if list(columns) != document["columns"]:
+        raise ValueError(f"{csv_path} has columns {list(columns)} but {json_path} lists "
                          f"{document['columns']}: the pair is inconsistent, regenerate it")
-    values = np.array(rows, dtype=float).reshape(len(rows), len(header))
-    return document, {c: values[:, i] for i, c in enumerate(header)}
+    return document, columns
 
 
 def _numeric_leaves(tree: Mapping, prefix: str) -> Iterator[tuple[str, float]]:

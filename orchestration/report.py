@@ -1,10 +1,5 @@
 """Result files of a scenario run: metrics.json, the Table IV tables (table_iv.md,
-table_iv.csv) and report.md beside the paper's Table IV, all written atomically.
-
-`atomic_output_dir(final_dir)` gives a run a temporary folder next to `final_dir` and renames
-it into place only when the block succeeds, so a run that fails halfway leaves neither a
-half-written results folder nor a temporary one (and keeps the previous results intact).
-`write_report` also writes each of its files through a temporary file and a rename.
+table_iv.csv) and report.md beside the paper's Table IV, each written atomically.
 """
 from __future__ import annotations
 
@@ -12,14 +7,15 @@ import csv
 import io
 import json
 import os
-import shutil
-import uuid
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from .metrics import (AXES, CONTROLLER_LABELS, ERROR_KINDS, PAPER_SAMPLING, STATISTIC_LABELS,
-                      STATISTICS, TABLE_IV_CONTROLLERS, paper_table_iv_row, table_iv_row)
+from auvmslib.interface import label
+
+from orchestration.atomic import write_text_atomic
+from orchestration.metrics import (AXES, ERROR_KINDS, PAPER_SAMPLING, STATISTIC_LABELS,
+                                   STATISTICS, TABLE_IV_CONTROLLERS, paper_order,
+                                   paper_table_iv_row, table_iv_row)
 
 TABLE_IV_COLUMNS = tuple(f"{axis} {STATISTIC_LABELS[stat]}" for axis in AXES
                          for stat in STATISTICS)
@@ -29,57 +25,11 @@ ERROR_TITLES = {"true": "true end-effector error (trajectory - plant.ee)",
                             "aligned with the measurement instant)"}
 
 
-def _sibling(path: Path, role: str) -> Path:
-    """A new hidden name next to `path` (created with the umask's permissions, unlike
-    tempfile's private 0600/0700 ones)."""
-    return path.parent / f".{path.name}.{role}-{uuid.uuid4().hex[:12]}"
-
-
-@contextmanager
-def atomic_output_dir(final_dir: Path) -> Iterator[Path]:
-    """Yield an empty temporary folder in final_dir's parent; on normal exit it replaces
-    final_dir (the previous one, if any, is removed only after the new one is complete); on
-    an exception it is deleted and final_dir is left as it was."""
-    final_dir = Path(final_dir)
-    final_dir.parent.mkdir(parents=True, exist_ok=True)
-    staging = _sibling(final_dir, "partial")
-    staging.mkdir()
-    previous = final_dir.parent / f"{staging.name}.previous"
-    try:
-        yield staging
-        if final_dir.exists():
-            os.replace(final_dir, previous)
-        os.replace(staging, final_dir)
-    except BaseException:
-        if previous.exists() and not final_dir.exists():
-            os.replace(previous, final_dir)
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    finally:
-        shutil.rmtree(previous, ignore_errors=True)
-
-
-def write_text_atomic(path: Path, text: str) -> Path:
-    """Write `text` to `path` through a temporary file in the same folder and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = _sibling(path, "partial")
-    try:
-        with open(temporary, "x", encoding="utf-8", newline="") as stream:
-            stream.write(text)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def _controllers(metrics_by_controller: Mapping[str, Mapping]) -> list[str]:
-    """Table IV's row order (CFLC, PID, SMC, RSIFLC), then any other controllers."""
+    """The controllers in the paper's order (metrics.paper_order)."""
     if not metrics_by_controller:
         raise ValueError("no metrics to report: pass {controller name: controller_metrics(...)}")
-    known = [c for c in TABLE_IV_CONTROLLERS if c in metrics_by_controller]
-    return known + sorted(c for c in metrics_by_controller if c not in known)
+    return paper_order(metrics_by_controller)
 
 
 def _sampling_keys(metrics_by_controller: Mapping[str, Mapping]) -> list[str]:
@@ -106,7 +56,7 @@ def table_iv_csv(metrics_by_controller: Mapping[str, Mapping]) -> str:
         for kind in ERROR_KINDS:
             for controller in _controllers(metrics_by_controller):
                 row = table_iv_row(metrics_by_controller[controller], key, kind)
-                writer.writerow([key, kind, CONTROLLER_LABELS.get(controller, controller)]
+                writer.writerow([key, kind, label(controller)]
                                 + [repr(v) for v in row])
     return stream.getvalue()
 
@@ -120,13 +70,13 @@ def _markdown_table(rows: Sequence[tuple[str, Sequence[float]]]) -> str:
 
 
 def _our_table(metrics_by_controller: Mapping[str, Mapping], key: str, kind: str) -> str:
-    return _markdown_table([(CONTROLLER_LABELS.get(c, c),
+    return _markdown_table([(label(c),
                              table_iv_row(metrics_by_controller[c], key, kind))
                             for c in _controllers(metrics_by_controller)])
 
 
 def paper_table() -> str:
-    return _markdown_table([(CONTROLLER_LABELS[c], paper_table_iv_row(c))
+    return _markdown_table([(label(c), paper_table_iv_row(c))
                             for c in TABLE_IV_CONTROLLERS])
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-# Guarded: worker processes (spawned, see cli.py) import this file as their main module.
+# Guarded: worker processes (spawned, see runs.py) import this file as their main module.
 if __name__ == "__main__":
     from orchestration.bootstrap import ensure_environment
     ensure_environment()

@@ -16,7 +16,8 @@ Generated values are rounded to 12 significant digits so that keys are stable. S
 --param give the Cartesian product; `--seeds N` (1..N), `--seeds A-B` or `--seeds a,b,c` set
 plant.noise_seed (the Monte Carlo repetitions).
 
-Execution is in orchestration/sweep_exec.py, tables and figures in orchestration/sweep_report.py.
+Execution is in orchestration/sweep_exec.py, tables and figures in orchestration/sweep_report.py;
+the command line (orchestration/cli.py) runs a study with both.
 """
 from __future__ import annotations
 
@@ -29,11 +30,14 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from orchestration.bootstrap import PROJECT_ROOT
-from orchestration.cli import CONTROLLERS, UsageError
+from auvmslib.interface import CONTROLLERS, PLANT_COMPONENT
 
-SEED_PATH = "plant.noise_seed"
-SWEEPS_DIR = PROJECT_ROOT / "results" / "sweeps"
+from orchestration.errors import SspError, UsageError
+from orchestration.metrics import METRIC_COLUMNS, PAPER_SAMPLING
+from orchestration.paths import SWEEPS_DIR, ssp_path
+from orchestration.ssp.reader import SspSystem
+
+SEED_PATH = f"{PLANT_COMPONENT}.noise_seed"
 # A list of positive values spanning at least this ratio is drawn on a log axis.
 LOG_AXIS_RATIO = 20.0
 KEY_VERSION = 1
@@ -331,7 +335,6 @@ def _preset_or_refuse(chosen: Preset, controllers: Sequence[str]) -> None:
 
 def define_study(args) -> Study:
     """The study the command line asks for (checks what can be checked without the FMUs)."""
-    from orchestration.ssp_build import ssp_path
     axes = [parse_param(text) for text in (args.param or [])]
     chosen = preset(args.preset) if args.preset else None
     if getattr(args, "ssp", None):
@@ -408,7 +411,6 @@ def expand(study: Study) -> list[RunSpec]:
     """Check every path and value against the systems (their components and FMU
     modelDescriptions) and the scenario, then list the runs (system, point, seed order).
     Raises UsageError / SspError before any run."""
-    from orchestration.ssp_master import SspError, SspSystem
     specs = []
     points = study.points()
     for system_name, path in study.systems.items():
@@ -461,7 +463,6 @@ def _variables(system) -> set[str]:
 
 
 def _check_timing(stop: float, step: float) -> None:
-    from orchestration.metrics import PAPER_SAMPLING
     period = PAPER_SAMPLING.period
     if abs(round(period / step) * step - period) > 1e-9:
         raise UsageError(f"--step {step:g}: the metrics sample every {period:g} s (the "
@@ -501,12 +502,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="check the study and list its runs without running them")
 
 
-def command_sweep(args) -> int:
-    from orchestration import sweep_exec, sweep_report
-    study = define_study(args)
-    if args.metric not in sweep_exec.METRIC_COLUMNS:
+def check_execution_options(args) -> None:
+    """UsageError unless the options of how and what to run fit together."""
+    if args.metric not in METRIC_COLUMNS:
         raise UsageError(f"--metric {args.metric}: unknown (metrics: "
-                         f"{', '.join(sweep_exec.METRIC_COLUMNS)})")
+                         f"{', '.join(METRIC_COLUMNS)})")
     if args.jobs is not None and args.jobs < 1:
         raise UsageError("--jobs must be >= 1")
     if args.timeout is not None and not args.timeout > 0:
@@ -514,12 +514,3 @@ def command_sweep(args) -> int:
     if args.scheduler and (args.jobs is not None or args.timeout is not None):
         raise UsageError("--jobs and --timeout apply to local execution, not to --scheduler "
                          "(the cluster's workers set the parallelism)")
-    specs = expand(study)
-    if args.dry_run:
-        for spec in specs:
-            print(spec.key, spec.system, dict(spec.overrides))
-        print(f"{len(specs)} runs", flush=True)
-        return 0
-    return sweep_exec.run_study(study, specs, jobs=args.jobs, scheduler=args.scheduler,
-                                retry_failed=args.retry_failed, timeout=args.timeout,
-                                quiet=args.quiet, metric=args.metric, report=sweep_report)

@@ -1,7 +1,7 @@
-"""Running a study's runs: one run (`execute_run`, the task function of both executors), the
-table of finished runs (`RunTable`, runs.csv, appended and flushed row by row), local worker
-processes (`LocalExecutor`), a Dask distributed cluster (`DaskExecutor`), and the progress
-line (`Progress`).
+"""Running a study's runs (`run_study`): one run (`execute_run`, the task function of both
+executors), the table of finished runs (`RunTable`, runs.csv, appended and flushed row by
+row), local worker processes (`LocalExecutor`), a Dask distributed cluster (`DaskExecutor`),
+and the progress line (`Progress`).
 
 Local execution: one worker *process* per core (`python -m orchestration.sweep_exec
 --worker`, in its own session so that Ctrl-C reaches only the command), fed one run at a time
@@ -12,19 +12,21 @@ process share its embedded interpreter, and repeated instantiation is supported.
 
 Dask: `execute_run` is submitted once per run (pure=False, retries=0) to the scheduler's
 workers, which must import this project (start them with PYTHONPATH=<project root>, from an
-environment with the pinned dependencies; the scheduler needs neither) and see the .ssp files at the same paths (a shared
-folder); both are checked before the first run. Runs are deterministic (seeded), so both
-executors give the same metrics bit for bit.
+environment with the pinned dependencies; the scheduler needs neither) and see the .ssp
+files at the same paths (a shared folder); both are checked before the first run. Runs are
+deterministic (seeded), so both executors give the same metrics bit for bit.
 """
 from __future__ import annotations
 
 import csv
+import fcntl
 import io
 import math
 import os
 import pickle
 import queue
 import select
+import signal
 import socket
 import struct
 import subprocess
@@ -33,30 +35,17 @@ import threading
 import time
 import traceback
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
+from orchestration.atomic import write_text_atomic
+from orchestration.errors import UsageError
+from orchestration.metrics import METRIC_COLUMNS, controller_metrics, metric_values
+from orchestration.paths import PROJECT_ROOT
+from orchestration.ssp.master import simulate
+from orchestration.ssp.reader import SspSystem
 
-# Metric columns of runs.csv: name -> (sampling, error kind, series, statistic) of
-# orchestration.metrics.controller_metrics, or ("control_input_norm", statistic).
-# true_norm_l2 is the default of the figures: the L2 norm of ||e(t)|| (eq. 52, the true
-# end-effector error) on the paper's sampling (every 0.9 s, about 200 points on 180 s), i.e.
-# sqrt(Lx^2 + Ly^2) of the Table IV L2 columns.
-METRIC_COLUMNS = {
-    "true_norm_l2": ("every_0.9s", "true", "norm", "l2"),
-    "true_norm_rms": ("every_0.9s", "true", "norm", "rms"),
-    "true_norm_me": ("every_0.9s", "true", "norm", "me"),
-    "true_x_l2": ("every_0.9s", "true", "x", "l2"),
-    "true_y_l2": ("every_0.9s", "true", "y", "l2"),
-    "true_x_me": ("every_0.9s", "true", "x", "me"),
-    "true_y_me": ("every_0.9s", "true", "y", "me"),
-    "measured_norm_l2": ("every_0.9s", "measured", "norm", "l2"),
-    "measured_norm_rms": ("every_0.9s", "measured", "norm", "rms"),
-    "true_norm_rms_every_step": ("every_step", "true", "norm", "rms"),
-    "tau_norm_rms": ("control_input_norm", "rms"),
-    "tau_norm_max": ("control_input_norm", "max"),
-}
 STATUS_OK, STATUS_FAILED = "ok", "failed"
 TAIL_COLUMNS = ("status", "error", "wall_time_s", "finished_utc", "host")
 NON_TTY_PROGRESS_INTERVAL_S = 10.0
@@ -67,8 +56,7 @@ TTY_PROGRESS_INTERVAL_S = 0.25
 _systems = threading.local()    # per thread (Dask threads share a process): path -> SspSystem
 
 
-def _system(path: str):
-    from orchestration.ssp_master import SspSystem
+def _system(path: str) -> SspSystem:
     cache = getattr(_systems, "open", None)
     if cache is None:
         cache = _systems.open = {}
@@ -79,17 +67,6 @@ def _system(path: str):
             cached[1].close()
         cache[path] = (stamp, SspSystem(path))
     return cache[path][1]
-
-
-def metric_values(metrics: dict) -> dict[str, float]:
-    values = {}
-    for name, where in METRIC_COLUMNS.items():
-        if where[0] == "control_input_norm":
-            values[name] = metrics["control_input_norm"][where[1]]
-        else:
-            sampling, kind, series, statistic = where
-            values[name] = metrics["samplings"][sampling][kind][series][statistic]
-    return values
 
 
 def _one_line(error: BaseException) -> str:
@@ -107,14 +84,11 @@ def execute_run(spec: dict) -> dict:
     """Run one study point through the SSP master and compute its metrics. Never raises for
     a failing run: returns {"key", "status": "ok"|"failed", "error", "wall_time_s", "host",
     "finished_utc", "metrics": {name: value}}."""
-    from orchestration.metrics import controller_metrics
     started = time.perf_counter()
     try:
-        system = _system(spec["ssp"])
-        result = system.simulate(parameter_set=spec["scenario"],
-                                 parameters=dict(spec["overrides"]),
-                                 stop_time=spec["stop_time"], step_size=spec["step"],
-                                 progress=False)
+        result = simulate(_system(spec["ssp"]), parameter_set=spec["scenario"],
+                          parameters=dict(spec["overrides"]), stop_time=spec["stop_time"],
+                          step_size=spec["step"], progress=False)
         values = metric_values(controller_metrics(result))
         bad = [name for name, value in values.items() if not math.isfinite(value)]
         if bad:
@@ -191,7 +165,6 @@ class RunTable:
         missing = [c for c in columns if c not in self.header]
         if not missing and self.path.exists():
             return
-        from orchestration.report import write_text_atomic
         self.header = self.header + missing
         stream = io.StringIO()
         writer = csv.DictWriter(stream, self.header, restval="", lineterminator="\n")
@@ -315,7 +288,6 @@ def _exit_description(code: int | None) -> str:
     if code is None:
         return "an unknown status"
     if code < 0:
-        import signal
         try:
             return f"signal {signal.Signals(-code).name}"
         except ValueError:
@@ -449,8 +421,9 @@ class DaskExecutor:
     """Runs on the Dask distributed scheduler at `address` (tcp://host:port)."""
 
     def __init__(self, address: str, ssp_paths: Sequence[str]):
-        from distributed import Client
-        from orchestration.cli import UsageError
+        # Imported here: 2 s and 30 MB that only a sweep on a cluster needs.
+        from distributed import Client, wait
+        self._wait = wait
         try:
             self.client = Client(address, timeout="15s")
         except (OSError, TimeoutError, ValueError) as error:
@@ -474,7 +447,6 @@ class DaskExecutor:
         self.description = f"Dask scheduler {address} ({threads} worker threads)"
 
     def run(self, specs: Sequence[dict]) -> Iterator[tuple[str, dict | None, dict | None]]:
-        from distributed import wait
         # The task is eval of REMOTE_CALL: the scheduler deserializes every task, and a
         # reference to execute_run would make it import this project too; builtins.eval and
         # a string need nothing there. Only the workers import orchestration.sweep_exec.
@@ -485,7 +457,8 @@ class DaskExecutor:
         try:
             while pending:
                 try:
-                    done, _ = wait(list(pending), timeout=0.5, return_when="FIRST_COMPLETED")
+                    done, _ = self._wait(list(pending), timeout=0.5,
+                                         return_when="FIRST_COMPLETED")
                 except TimeoutError:
                     done = set()
                 for future in done:
@@ -508,11 +481,27 @@ class DaskExecutor:
 
 
 # -- a study ---------------------------------------------------------------------------------
+@dataclass
+class StudyRun:
+    """What run_study did: the table of finished runs, the runs executed now (and how many
+    of them failed), the runs skipped as already finished, whether it was interrupted."""
+
+    table: RunTable
+    executed: int
+    failed: int
+    skipped: int
+    interrupted: bool = False
+
+    def succeeded(self, specs) -> int:
+        """How many runs of `specs` the table holds as successful."""
+        return sum(1 for s in specs if self.table.rows.get(s.key, {}).get("status") == STATUS_OK)
+
+
 def run_study(study, specs, *, jobs=None, scheduler=None, retry_failed=False, timeout=None,
-              quiet=False, metric="true_norm_l2", report=None) -> int:
-    """Run the runs of `specs` not yet in the study's runs.csv, recording each as it
-    finishes, then write the study's summary and figures (with `report`, the
-    orchestration.sweep_report module). Returns the exit code (0, or 130 if interrupted)."""
+              quiet=False) -> StudyRun:
+    """Run the runs of `specs` not yet in the study's runs.csv (retry_failed: also those
+    that failed), recording each as it finishes, locally in `jobs` worker processes or on the
+    Dask scheduler at `scheduler`. An interruption (Ctrl-C) ends it with what is recorded."""
     folder = study.folder
     # Connecting to a cluster is checked before anything is written.
     executor = DaskExecutor(scheduler, [s.ssp for s in specs]) if scheduler else None
@@ -522,7 +511,7 @@ def run_study(study, specs, *, jobs=None, scheduler=None, retry_failed=False, ti
         try:
             if executor is None:
                 executor = LocalExecutor(jobs, timeout)
-            return _run(study, specs, executor, retry_failed, quiet, metric, report)
+            return _run(study, specs, executor, retry_failed, quiet)
         finally:
             lock.close()
     finally:
@@ -533,8 +522,6 @@ def run_study(study, specs, *, jobs=None, scheduler=None, retry_failed=False, ti
 def _lock(folder: Path):
     """An exclusive lock on the study folder, held while the sweep runs (and released if the
     process dies): two sweeps appending to one runs.csv would repeat runs."""
-    import fcntl
-    from orchestration.cli import UsageError
     stream = open(folder / ".lock", "a+")
     try:
         fcntl.flock(stream, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -550,9 +537,8 @@ def _say(quiet: bool, text: str) -> None:
         print(f"[sweep] {text}", file=sys.stderr, flush=True)
 
 
-def _run(study, specs, executor, retry_failed, quiet, metric, report) -> int:
-    folder = study.folder
-    table = RunTable(folder / "runs.csv")
+def _run(study, specs, executor, retry_failed, quiet) -> StudyRun:
+    table = RunTable(study.folder / "runs.csv")
     finished = table.finished_keys(include_failed=not retry_failed)
     todo = [s.as_dict() for s in specs if s.key not in finished]
     skipped = len(specs) - len(todo)
@@ -599,13 +585,8 @@ def _run(study, specs, executor, retry_failed, quiet, metric, report) -> int:
             print(file=sys.stderr)
         print(f"error: interrupted: {done} runs of this session are recorded in "
               f"{table.path}; run the same command again to resume", file=sys.stderr)
-        return 130
-    written = report.write_report(study, specs, table, folder, metric) if report else []
-    summary = next((p for p in written if p.name == "summary.md"), folder)
-    ok_total = sum(1 for s in specs if table.rows.get(s.key, {}).get("status") == STATUS_OK)
-    print(f"{summary}: {done} runs executed ({failed} failed), {skipped} skipped as already "
-          f"done; {ok_total}/{len(specs)} runs of the study succeeded")
-    return 0
+        return StudyRun(table, done, failed, skipped, interrupted=True)
+    return StudyRun(table, done, failed, skipped)
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--worker"]:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -21,10 +20,12 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
-from orchestration.figures import CONTROLLER_COLOURS, DPI
-from orchestration.metrics import CONTROLLER_LABELS
-from orchestration.report import _sibling, write_text_atomic
-from orchestration.sweep_exec import METRIC_COLUMNS, STATUS_FAILED, STATUS_OK
+from auvmslib.interface import colour, label
+
+from orchestration.atomic import write_atomic, write_text_atomic
+from orchestration.figures import DPI
+from orchestration.metrics import METRIC_COLUMNS
+from orchestration.sweep_exec import STATUS_FAILED, STATUS_OK
 
 METRIC_LABELS = {
     "true_norm_l2": "L2 norm of ||e|| (m), true end effector, every 0.9 s",
@@ -50,9 +51,9 @@ def x_axis(study):
 
 
 def _line_label(system: str, others: tuple) -> str:
-    label = CONTROLLER_LABELS.get(system, system)
-    return label + "".join(f", {name.split('.')[-1]}={value:g}" if not isinstance(value, bool)
-                           else f", {name}={value}" for name, value in others)
+    return label(system) + "".join(f", {name.split('.')[-1]}={value:g}"
+                                   if not isinstance(value, bool) else f", {name}={value}"
+                                   for name, value in others)
 
 
 def aggregate(study, specs, table, metric: str) -> list[dict]:
@@ -119,9 +120,9 @@ def figure(study, entries, metric: str) -> Figure:
         std = np.array([e["stats"]["std"] for e in line])
         low = np.array([e["stats"]["min"] for e in line])
         high = np.array([e["stats"]["max"] for e in line])
-        colour = CONTROLLER_COLOURS.get(system) if not others else None
         drawn = ax.errorbar(x, mean, yerr=std, marker="o", markersize=4, capsize=3,
-                            linewidth=1.2, color=colour, label=_line_label(system, others))
+                            linewidth=1.2, color=None if others else colour(system),
+                            label=_line_label(system, others))
         ax.fill_between(x, low, high, alpha=0.15, color=drawn[0].get_color(), linewidth=0)
         failed = [float(e["x"]) for e in line if e["failed"]]
         if failed:
@@ -153,8 +154,8 @@ def data_table(study, entries, metric: str) -> str:
     lines = _lines(entries)
     labels = [_line_label(s, o) for s, o in lines]
     xs = sorted({e["x"] for e in entries}, key=float)
-    out = [f"| {xa.name} | " + " | ".join(f"{label}: mean +- std [min, max] (ok/runs)"
-                                          for label in labels) + " |",
+    out = [f"| {xa.name} | " + " | ".join(f"{line_label}: mean +- std [min, max] (ok/runs)"
+                                          for line_label in labels) + " |",
            "|---" * (len(labels) + 1) + "|"]
     for x in xs:
         cells = []
@@ -197,17 +198,17 @@ def claim_check(study, entries) -> list[str]:
     out = [f"Paper: {study.preset.claim}. Test here: the mean error over {name} in "
            f"[{lo:g}, {hi:g}] counts as flat when max/min <= {FLAT_RATIO}."]
     for (system, others), line in _lines(entries).items():
-        label = _line_label(system, others)
+        line_label = _line_label(system, others)
         inside = [e["stats"]["mean"] for e in line if lo <= float(e["x"]) <= hi]
         inside = [v for v in inside if math.isfinite(v)]
         failed = sum(e["failed"] for e in line)
         if not inside:
-            out.append(f"- {label}: no successful run in the claimed range.")
+            out.append(f"- {line_label}: no successful run in the claimed range.")
             continue
         ratio = max(inside) / min(inside) if min(inside) > 0 else math.inf
         verdict = "flat: agrees with the paper" if ratio <= FLAT_RATIO else \
             "not flat: differs from the paper's claim"
-        text = (f"- {label}: mean from {_g(min(inside))} to {_g(max(inside))} over the range, "
+        text = (f"- {line_label}: mean from {_g(min(inside))} to {_g(max(inside))} over the range, "
                 f"max/min = {_g(ratio)} ({verdict})")
         span = flat_span(line)
         if span and ratio > FLAT_RATIO:
@@ -283,21 +284,11 @@ def summary_markdown(study, specs, table, entries, metric: str, figure_name: str
     return "\n".join(parts)
 
 
-def _write_png(fig: Figure, path: Path) -> Path:
-    temporary = _sibling(path, "partial")
-    try:
-        fig.savefig(temporary, format="png")
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def write_report(study, specs: Sequence, table, folder: Path, metric: str) -> list[Path]:
     entries = aggregate(study, specs, table, metric)
     name = f"fig_{study.preset.name if study.preset else 'sweep'}_{metric}.png"
-    written = [_write_png(figure(study, entries, metric), Path(folder) / name)]
+    drawn = figure(study, entries, metric)
+    written = [write_atomic(Path(folder) / name, lambda path: drawn.savefig(path, format="png"))]
     written.append(write_text_atomic(Path(folder) / "summary.csv",
                                      summary_csv(study, entries, metric)))
     written.append(write_text_atomic(Path(folder) / "summary.md",

@@ -18,16 +18,17 @@ from pathlib import Path
 import numpy as np
 from fmpy import read_model_description
 
+from auvmslib.interface import CONNECTIONS, CONTROLLER_COMPONENT, PLANT_COMPONENT, \
+    TRAJECTORY_COMPONENT
+from auvmslib.signals import PLANT_INPUTS, names
 from fmu_helpers import RecordedFmu, extracted
-from orchestration.build import _fmi2_headers, fmu_path
+from orchestration.build import _fmi2_headers
+from orchestration.paths import fmu_path
 
 HOST_SOURCE = Path(__file__).resolve().parent / "native" / "fmi2_host.c"
 # What a bare host process gets: no Python variables, no LD_PRELOAD, a minimal PATH.
 BARE_ENVIRONMENT = ("env", "-i", "PATH=/usr/bin:/bin")
-PLANT_MEASURED = ("x_m", "y_m", "psi_m", "u_m", "v_m", "r_m", "q1_m", "q2_m", "dq1_m", "dq2_m")
-TRAJECTORY_OUTPUTS = ("xd", "yd", "vxd", "vyd", "axd", "ayd")
-ACTUATOR_COMMANDS = ("thrust_cmd_1", "thrust_cmd_2", "thrust_cmd_3", "thrust_cmd_4",
-                     "tau_cmd_1", "tau_cmd_2")
+ACTUATOR_COMMANDS = names(PLANT_INPUTS)
 
 # Plant inputs that turn, drive and bend the arm, with sensor noise on (its generator too).
 PLANT_STARTS = {"thrust_cmd_1": 6.0, "thrust_cmd_2": 2.0, "thrust_cmd_3": 1.5,
@@ -70,12 +71,13 @@ class Results:
 
 def closed_loop(controller: str, prefix: str = "", steps: int = 100,
                 plant_starts: dict | None = None) -> CoSimulation:
-    """Plant, trajectory and `controller` (a model name) wired as in interfaces.md; records
+    """Plant, trajectory and `controller` (a model name) wired as the contract's connections
+    (auvmslib.interface.CONNECTIONS, docs/interfaces.md), instance names prefixed; records
     the desired and the plant's true end effector, the plant's state and the commands."""
-    plant, trajectory, law = f"{prefix}plant", f"{prefix}trajectory", f"{prefix}controller"
-    connections = ([(trajectory, name, law, name) for name in TRAJECTORY_OUTPUTS]
-                   + [(plant, name, law, name) for name in PLANT_MEASURED]
-                   + [(law, name, plant, name) for name in ACTUATOR_COMMANDS])
+    plant, trajectory, law = (prefix + name for name in (PLANT_COMPONENT, TRAJECTORY_COMPONENT,
+                                                         CONTROLLER_COMPONENT))
+    connections = [(prefix + start, output, prefix + end, input_)
+                   for start, output, end, input_ in CONNECTIONS]
     recorded = ([(trajectory, "xd"), (trajectory, "yd")]
                 + [(plant, name) for name in ("ee_x", "ee_y", "x", "y", "psi", "q1", "q2")]
                 + [(law, name) for name in ACTUATOR_COMMANDS])

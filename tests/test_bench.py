@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from orchestration.bootstrap import PROJECT_ROOT
+from orchestration.paths import PROJECT_ROOT
 
 BENCH = [sys.executable, str(PROJECT_ROOT / "orchestration" / "bench.py")]
 

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from orchestration.bootstrap import PROJECT_ROOT
-from orchestration.ssp_build import ssp_path
+from orchestration.paths import PROJECT_ROOT
+from orchestration.paths import ssp_path
 
 RUN = [sys.executable, str(PROJECT_ROOT / "orchestration" / "run.py")]
 

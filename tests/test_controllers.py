@@ -1,5 +1,7 @@
 """The four controllers: laws on analytic cases, the closed loop in-process, the FMU interfaces."""
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -9,18 +11,20 @@ from fmpy.validation import validate_fmu
 from auvmslib import spd5
 from auvmslib.closed_loop import simulate
 from auvmslib.control import TaskControlSettings, TaskSpaceController, TaskState
-from auvmslib.controllers import LAWS, CflcLaw, PidLaw, PidSettings, RsiflcLaw, \
-    RsiflcSettings, SmcLaw, SmcSettings, TaskController
+from auvmslib.controllers import CflcLaw, PidLaw, PidSettings, RsiflcLaw, RsiflcSettings, \
+    SmcLaw, SmcSettings, TaskController
 from auvmslib.dynamics import end_effector
+from auvmslib.interface import CONTROLLERS, MODELS
 from auvmslib.parameters import ParameterError, PlantParameters
 from auvmslib.plant import AuvmsPlantModel, PlantSettings
 from auvmslib.trajectory import Trajectory
 from fmpy.fmi1 import FMICallException
 
 from fmu_helpers import STATUS_ERROR, RecordedFmu
-from orchestration.build import fmu_path
+from orchestration.paths import PROJECT_ROOT, fmu_path
 
-CONTROLLER_FMUS = ("RsiflcController", "CflcController", "SmcController", "PidController")
+LAWS = {key: controller.law for key, controller in CONTROLLERS.items()}
+CONTROLLER_FMUS = tuple(controller.model.name for controller in CONTROLLERS.values())
 
 
 def point_mass_state(mu, mud, desired, mass=5.0, bias=(0.0, 0.0)):
@@ -73,7 +77,7 @@ def test_rsiflc_in_linear_region_equals_augmented_law():
 
 
 def test_rsiflc_estimator_converges_to_constant_disturbance():
-    """The corrected estimator (paper-notes.md): d(taudis_hat)/dt = Gamma M^-1 (d - taudis_hat),
+    """The corrected estimator (docs/paper.md): d(taudis_hat)/dt = Gamma M^-1 (d - taudis_hat),
     so on an exact model with a constant disturbance the estimate converges to it and the
     end effector settles on the set point."""
     disturbance = np.array([1.0, -0.5])
@@ -272,20 +276,17 @@ def test_non_finite_controller_inputs_give_fmi2_error(name):
 
 def test_every_fmu_can_be_instantiated_again_in_one_process():
     """pythonfmu 0.7.0 crashed the host at the second fmi2Instantiate of an adapter module
-    without functions (controller_slave.py); run in a child so a crash fails only this test."""
-    import subprocess
-    import sys
+    without functions (controller_slave.py); run in a child so a crash fails only this test.
+    The child imports no project code: its FMUs run the library they bundle."""
     script = (
-        "import sys; sys.path[:0] = ['tests', '.']\n"
+        "import sys; sys.path[:0] = ['tests']\n"
         "from fmu_helpers import RecordedFmu\n"
-        "from orchestration.build import FMU_SOURCES, fmu_path\n"
-        "for name in FMU_SOURCES:\n"
+        "for path in sys.argv[1:]:\n"
         "    for _ in range(3):\n"
-        "        with RecordedFmu(fmu_path(name)) as fmu:\n"
+        "        with RecordedFmu(path) as fmu:\n"
         "            fmu.initialize()\n"
         "            fmu.fmu.doStep(0.0, 0.01)\n"
         "print('done')\n")
-    from orchestration.bootstrap import PROJECT_ROOT
-    result = subprocess.run([sys.executable, "-c", script], cwd=PROJECT_ROOT,
-                            capture_output=True, text=True, timeout=120)
+    result = subprocess.run([sys.executable, "-c", script, *map(str, map(fmu_path, MODELS))],
+                            cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0 and result.stdout.strip() == "done", result.stderr[-2000:]

@@ -12,19 +12,20 @@ from fmpy.fmi2 import fmi2FMUstate
 
 from cosim_helpers import NON_DEFAULT_PARAMETERS, TEN_SECONDS, H, driven_run
 from fmu_helpers import STATUS_ERROR, RecordedFmu
-from orchestration.build import FMU_SOURCES, fmu_path
+from auvmslib.interface import MODELS
+from orchestration.paths import fmu_path
 
 # FMUs whose outputs depend on their history, not only on the time and the inputs.
 WITH_MEMORY = ("AuvmsPlant", "RsiflcController", "PidController")
 
 
-@pytest.mark.parametrize("model", sorted(FMU_SOURCES))
+@pytest.mark.parametrize("model", sorted(MODELS))
 def test_fmu_declares_state_capabilities(model):
     cosimulation = read_model_description(str(fmu_path(model))).coSimulation
     assert cosimulation.canGetAndSetFMUstate and cosimulation.canSerializeFMUstate
 
 
-@pytest.mark.parametrize("model", sorted(FMU_SOURCES))
+@pytest.mark.parametrize("model", sorted(MODELS))
 def test_rollback_and_serialized_state_repeat_the_run_bit_for_bit(model):
     with RecordedFmu(fmu_path(model)) as fmu:
         fmu.initialize(**NON_DEFAULT_PARAMETERS[model])

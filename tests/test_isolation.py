@@ -7,9 +7,10 @@ import pytest
 from cosim_helpers import NON_DEFAULT_PARAMETERS, PLANT_STARTS, CoSimulation, Instance, \
     closed_loop, driven_run, merged, run_c_host, run_fmpy
 from fmu_helpers import RecordedFmu
-from orchestration.build import FMU_SOURCES, fmu_path
+from auvmslib.interface import CONTROLLERS as REGISTRY, MODELS
+from orchestration.paths import fmu_path
 
-CONTROLLERS = ("RsiflcController", "CflcController", "SmcController", "PidController")
+CONTROLLERS = tuple(c.model.name for c in REGISTRY.values())
 STEPS = 300
 
 
@@ -45,7 +46,7 @@ def test_two_plants_in_one_python_process_equal_each_alone():
         assert_columns_equal(together, run_fmpy(alone))
 
 
-@pytest.mark.parametrize("model", sorted(FMU_SOURCES))
+@pytest.mark.parametrize("model", sorted(MODELS))
 def test_reset_returns_an_instance_to_its_initial_state(model):
     steps = 200
     with RecordedFmu(fmu_path(model)) as fmu:

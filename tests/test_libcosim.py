@@ -13,8 +13,9 @@ import zipfile
 
 import pytest
 
-from orchestration.ssp_build import ssp_path
-from orchestration.ssp_master import SspSystem
+from orchestration.paths import ssp_path
+from orchestration.ssp.master import simulate
+from orchestration.ssp.reader import SspSystem
 
 STOP_TIME = 20.0
 STEPS = 2000
@@ -55,6 +56,7 @@ def test_libcosim_and_our_master_agree_on_a_20_s_paper_run(tmp_path, controller)
     assert lines, f"libcosim printed no values (exit {run.returncode}): {run.stderr[-2000:]}"
     theirs = json.loads(lines[-1])
     with SspSystem(folder) as system:
-        ours = system.simulate(parameter_set="paper", stop_time=STOP_TIME, progress=False)[-1]
+        ours = simulate(system, parameter_set="paper", stop_time=STOP_TIME,
+                        progress=False)[-1]
     for name in COMPARED:
         assert abs(ours[name] - theirs[name]) < TOLERANCE, (name, ours[name], theirs[name])

@@ -2,7 +2,6 @@
 import csv
 import json
 import math
-import time as clock
 
 import numpy as np
 import pytest
@@ -14,7 +13,8 @@ from orchestration import figures, metrics
 from orchestration.metrics import (EVERY_STEP, PAPER_SAMPLING, PAPER_TABLE_IV, Sampling,
                                    control_input_norm, controller_metrics, error_statistics,
                                    measured_error, true_error)
-from orchestration.report import CSV_HEADER, atomic_output_dir, write_report
+from orchestration.atomic import atomic_output_dir
+from orchestration.report import CSV_HEADER, write_report
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 PAPER_TIME = np.arange(18001) * 0.01
@@ -257,15 +257,19 @@ def test_figures_are_written_as_png(tmp_path, short_runs):
         p.name for p in paths)
 
 
-def test_figures_of_full_length_runs_are_fast(tmp_path):
+def test_figures_of_full_length_runs_draw_thinned_lines(tmp_path):
+    """A 180 s run at 0.01 s renders, each time series drawn with at most about
+    MAX_PLOT_POINTS points per line (what keeps the figures fast; their time is measured by
+    the benchmark, as part of run.py; the x-y path of Fig. 14 is drawn whole)."""
     zero = np.zeros_like(PAPER_TIME)
     runs = {c: synthetic_results(0.001 * np.sin(PAPER_TIME + i), zero, seed=i)
             for i, c in enumerate(("rsiflc", "cflc", "smc", "pid"))}
-    start = clock.perf_counter()
     paths = figures.write_figures(runs, tmp_path)
-    elapsed = clock.perf_counter() - start
     assert len(paths) == 6 and all(p.stat().st_size > 1000 for p in paths)
-    assert elapsed < 10.0, f"figures took {elapsed:.1f} s (budget 5 s on an idle machine)"
+    for name, make in figures.FIGURES.items():
+        if name != "fig14_xy_path":
+            lengths = [len(line.get_xdata()) for ax in make(runs).axes for line in ax.get_lines()]
+            assert len(lengths) >= 4 and max(lengths) <= figures.MAX_PLOT_POINTS + 2, name
 
 
 def test_thinning_keeps_extremes_and_order():

@@ -12,10 +12,11 @@ from fmpy import read_model_description
 from cosim_helpers import CONTROLLER_STARTS, PLANT_STARTS, CoSimulation, Instance, \
     closed_loop, run_c_host, run_fmpy
 from fmu_helpers import extracted
-from orchestration.build import FMU_SOURCES, RUNTIME_NOTE, compile_shim, fmu_path, \
-    python_runtime
+from auvmslib.interface import CONTROLLERS as REGISTRY, MODELS
+from orchestration.build import RUNTIME_NOTE, compile_shim, python_runtime
+from orchestration.paths import fmu_path
 
-CONTROLLERS = ("RsiflcController", "CflcController", "SmcController", "PidController")
+CONTROLLERS = tuple(c.model.name for c in REGISTRY.values())
 def assert_same_results(c_results, fmpy_results, tolerance):
     assert c_results.columns.keys() == fmpy_results.columns.keys()
     for name, values in fmpy_results.columns.items():
@@ -89,7 +90,7 @@ def test_fmu_built_for_a_python_this_machine_lacks_is_an_error_not_a_crash(c_hos
 
 
 # -- compliance (fmpy validate itself: each FMU's own test module) ------------------------
-@pytest.mark.parametrize("model", sorted(FMU_SOURCES))
+@pytest.mark.parametrize("model", sorted(MODELS))
 def test_every_real_has_a_unit_with_its_definition(model):
     description = read_model_description(str(fmu_path(model)))
     defined = {unit.name for unit in description.unitDefinitions}
@@ -98,7 +99,7 @@ def test_every_real_has_a_unit_with_its_definition(model):
         [v.name for v in reals if v.unit not in defined]
 
 
-@pytest.mark.parametrize("model", sorted(FMU_SOURCES))
+@pytest.mark.parametrize("model", sorted(MODELS))
 def test_fmu_documents_the_python_it_runs_on(model):
     with zipfile.ZipFile(fmu_path(model)) as fmu:
         note = fmu.read(RUNTIME_NOTE).decode()

@@ -1,12 +1,14 @@
-"""SSP systems (orchestration/ssp_build.py) and the SSP master (orchestration/ssp_master.py).
+"""SSP systems (orchestration/ssp/builder.py) and the SSP reader and master
+(orchestration/ssp/reader.py, master.py).
 
-The master is exercised on archives written by ssp_build from the real plant and stand-in
+The master is exercised on archives written by the builder from the real plant and stand-in
 trajectory and controller FMUs (built here, in a temporary folder, with the interface of
-interfaces.md), so these tests do not wait for the real controllers; the real archives are
-checked when their FMUs exist.
+docs/interfaces.md), so that the master's tests do not depend on the real controllers; the
+real archives are checked too.
 """
 from __future__ import annotations
 
+import io
 import json
 import math
 import re
@@ -24,26 +26,32 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from lxml import etree
 
+from auvmslib.interface import CONNECTIONS, CONTROLLERS, system_components
 from auvmslib.plant import PlantSettings
-from orchestration import build, ssp_build
-from orchestration.ssp_master import NS, SspError, SspSimulationError, SspSystem, \
-    SspUnsupported, simulate_ssp, validate_against_schema, write_csv
+from orchestration import build
+from orchestration.errors import SspBuildError, SspError, SspSimulationError, SspUnsupported
+from orchestration.paths import PARAMETER_SET_DIR
+from orchestration.ssp import builder
+from orchestration.ssp.format import NS, validate_against_schema
+from orchestration.ssp.master import simulate, simulate_ssp
+from orchestration.ssp.reader import SspSystem
+from orchestration.ssp.results import write_csv
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 STUB_TRAJECTORY = '''
 import math
-from pythonfmu import Fmi2Causality
 from auvmsfmi.slave import AuvmsSlave
+from auvmslib.interface import parameter_variable, signal_variables
+from auvmslib.signals import TRAJECTORY_OUTPUTS
 
 class StubTrajectory(AuvmsSlave):
     """Stand-in for TaskTrajectory: a slow drift with a wobble."""
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, unit in (("xd", "m"), ("yd", "m"), ("vxd", "m/s"), ("vyd", "m/s"),
-                           ("axd", "m/s2"), ("ayd", "m/s2")):
-            self.declare(name, Fmi2Causality.output, 0.0, unit)
-        self.declare("profile", Fmi2Causality.parameter, 1)
+        for spec in signal_variables(TRAJECTORY_OUTPUTS, "output"):
+            self.declare(spec)
+        self.declare(parameter_variable("profile", 1))
         self.start = 0.0
     def setup_experiment(self, start_time, stop_time, tolerance):
         self.start = start_time
@@ -58,28 +66,20 @@ class StubTrajectory(AuvmsSlave):
 '''
 
 STUB_CONTROLLER = '''
-from pythonfmu import Fmi2Causality
 from auvmsfmi.slave import AuvmsSlave
-
-INPUTS = (("xd", "m"), ("yd", "m"), ("vxd", "m/s"), ("vyd", "m/s"), ("axd", "m/s2"),
-          ("ayd", "m/s2"), ("x_m", "m"), ("y_m", "m"), ("psi_m", "rad"), ("u_m", "m/s"),
-          ("v_m", "m/s"), ("r_m", "rad/s"), ("q1_m", "rad"), ("q2_m", "rad"),
-          ("dq1_m", "rad/s"), ("dq2_m", "rad/s"))
-OUTPUTS = (*[(f"thrust_cmd_{i}", "N") for i in range(1, 5)], ("tau_cmd_1", "N.m"),
-           ("tau_cmd_2", "N.m"), ("fx_task", "N"), ("fy_task", "N"), ("ee_x_m", "m"),
-           ("ee_y_m", "m"), ("dist_est_x", "N"), ("dist_est_y", "N"))
+from auvmslib.interface import parameter_variable, signal_variables
+from auvmslib.signals import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS
 
 class StubController(AuvmsSlave):
     """Stand-in with the controllers' interface: a PD law on the vehicle position."""
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        for name, unit in INPUTS:
-            self.declare(name, Fmi2Causality.input, 0.0, unit)
-        for name, unit in OUTPUTS:
-            self.declare(name, Fmi2Causality.output, 0.0, unit)
-        self.declare("model_scale", Fmi2Causality.parameter, 1.0, "1")
-        self.declare("kp", Fmi2Causality.parameter, 40.0, "N/m")
-        self.declare("fail_from", Fmi2Causality.parameter, 1e9, "s")
+        for spec in (*signal_variables(CONTROLLER_INPUTS, "input"),
+                     *signal_variables(CONTROLLER_OUTPUTS, "output"),
+                     parameter_variable("model_scale", 1.0, "1"),
+                     parameter_variable("kp", 40.0, "N/m"),
+                     parameter_variable("fail_from", 1e9, "s")):
+            self.declare(spec)
     def exit_initialization_mode(self):
         self._control()
     def step(self, t, h):
@@ -124,7 +124,7 @@ def stub_fmus(plant_fmu, tmp_path_factory) -> dict[str, Path]:
 @pytest.fixture(scope="session")
 def stub_ssp(stub_fmus, tmp_path_factory) -> Path:
     target = tmp_path_factory.mktemp("stub_ssp") / "auvms_stub.ssp"
-    return ssp_build.write_ssp(target, "auvms_stub", "stand-in system", stub_fmus)
+    return builder.write_ssp(target, "auvms_stub", "stand-in system", stub_fmus)
 
 
 @pytest.fixture
@@ -178,7 +178,7 @@ def test_the_ssd_has_the_contract_connections_units_and_libcosim_step_annotation
     assert root.nsmap == {p: NS[p] for p in ("ssd", "ssc", "ssv", "osp")}
     connections = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
                     c.get("endConnector")) for c in root.iterfind(".//ssd:Connection", NS)}
-    assert connections == set(ssp_build.CONNECTIONS) and len(connections) == 22
+    assert connections == set(CONNECTIONS) and len(connections) == 22
     step = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation"
                      "[@type='com.opensimulationplatform']/osp:Algorithm/"
                      "osp:FixedStepAlgorithm", NS)
@@ -200,7 +200,7 @@ def test_the_ssd_has_the_contract_connections_units_and_libcosim_step_annotation
 
 
 def _parameter_set(name: str) -> dict[str, object]:
-    root = etree.parse(str(ssp_build.PARAMETER_SET_DIR / name)).getroot()
+    root = etree.parse(str(PARAMETER_SET_DIR / name)).getroot()
     values = {}
     for parameter in root.iterfind("ssv:Parameters/ssv:Parameter", NS):
         element = parameter[0]
@@ -228,39 +228,33 @@ def test_parameter_sets_hold_the_scenarios_of_parameters_md():
 
 
 def test_the_archive_is_rebuilt_only_when_an_input_changed(stub_fmus, tmp_path):
-    first = ssp_build.write_ssp(tmp_path / "a.ssp", "auvms_stub", "x", stub_fmus).read_bytes()
-    second = ssp_build.write_ssp(tmp_path / "b.ssp", "auvms_stub", "x", stub_fmus).read_bytes()
+    first = builder.write_ssp(tmp_path / "a.ssp", "auvms_stub", "x", stub_fmus).read_bytes()
+    second = builder.write_ssp(tmp_path / "b.ssp", "auvms_stub", "x", stub_fmus).read_bytes()
     assert first == second  # deterministic, so the digest stamp is meaningful
     sets = tmp_path / "sets"
-    shutil.copytree(ssp_build.PARAMETER_SET_DIR, sets)
-    before = ssp_build.input_digest(stub_fmus, sets)
+    shutil.copytree(PARAMETER_SET_DIR, sets)
+    before = builder.input_digest(stub_fmus, sets)
     (sets / "controller.paper.ssv").write_text(
         (sets / "controller.paper.ssv").read_text().replace('"0.8"', '"0.7"'))
-    assert ssp_build.input_digest(stub_fmus, sets) != before
+    assert builder.input_digest(stub_fmus, sets) != before
 
 
 def test_a_parameter_set_naming_an_unknown_parameter_is_refused_at_build(stub_fmus, tmp_path):
     sets = tmp_path / "sets"
-    shutil.copytree(ssp_build.PARAMETER_SET_DIR, sets)
+    shutil.copytree(PARAMETER_SET_DIR, sets)
     path = sets / "controller.paper.ssv"
     path.write_text(path.read_text().replace('name="model_scale"', 'name="model_scael"'))
-    with pytest.raises(ssp_build.SspBuildError, match="'model_scael' is not a Real parameter"):
-        ssp_build.write_ssp(tmp_path / "x.ssp", "auvms_stub", "x", stub_fmus, sets)
+    with pytest.raises(SspBuildError, match="'model_scael' is not a Real parameter"):
+        builder.write_ssp(tmp_path / "x.ssp", "auvms_stub", "x", stub_fmus, sets)
 
 
-@pytest.mark.parametrize("controller", sorted(ssp_build.CONTROLLER_MODELS))
+@pytest.mark.parametrize("controller", sorted(CONTROLLERS))
 def test_the_real_archives_validate(controller, tmp_path):
-    fmus = ssp_build.system_fmus(controller)
-    absent = [m for m in (ssp_build.TRAJECTORY_MODEL, ssp_build.CONTROLLER_MODELS[controller])
-              if m not in build.FMU_SOURCES]
-    if absent:
-        pytest.skip(f"no FMU source yet for {', '.join(absent)}")
-    for model in (ssp_build.TRAJECTORY_MODEL, ssp_build.CONTROLLER_MODELS[controller],
-                  ssp_build.PLANT_MODEL):
-        if build.is_stale(model):
-            build.build_fmu(model)
-    target = ssp_build.write_ssp(tmp_path / f"auvms_{controller}.ssp", f"auvms_{controller}",
-                                 "x", fmus)
+    for component in system_components(controller):
+        if build.is_stale(component.model.name):
+            build.build_fmu(component.model.name)
+    target = builder.write_ssp(tmp_path / f"auvms_{controller}.ssp", f"auvms_{controller}", "x",
+                               builder.system_fmus(controller))
     with SspSystem(target) as system:
         assert system.parameter_set_names == ["nominal", "paper"]
         assert system.step_size == 0.01 and system.stop_time == 180.0
@@ -288,8 +282,8 @@ def _hand_loop(fmus: dict[str, Path], parameters: dict[str, dict], stop: float, 
         return [descriptions[component][name].valueReference]
 
     def exchange():
-        values = [slaves[s].getReal(vr(s, a))[0] for s, a, _, _ in ssp_build.CONNECTIONS]
-        for (_, _, e, b), value in zip(ssp_build.CONNECTIONS, values):
+        values = [slaves[s].getReal(vr(s, a))[0] for s, a, _, _ in CONNECTIONS]
+        for (_, _, e, b), value in zip(CONNECTIONS, values):
             slaves[e].setReal(vr(e, b), [value])
 
     def row(t):
@@ -318,7 +312,7 @@ def _hand_loop(fmus: dict[str, Path], parameters: dict[str, dict], stop: float, 
 
 def test_master_equals_a_hand_written_loop_bit_for_bit(stub_ssp, stub_fmus):
     with SspSystem(stub_ssp) as system:
-        result = system.simulate(parameter_set="paper", stop_time=1.0, progress=False)
+        result = simulate(system, parameter_set="paper", stop_time=1.0, progress=False)
     paper = {"plant": _parameter_set("plant.paper.ssv"),
              "controller": _parameter_set("controller.paper.ssv")}
     expected = _hand_loop(stub_fmus, paper, 1.0, 0.01)
@@ -342,7 +336,7 @@ def test_parameter_sets_are_chosen_by_name_like_libcosim(stub_ssp):
         assert paper["plant.noise_enabled"] is True and paper["plant.noise_seed"] == 1
         with pytest.raises(SspError, match=r"unknown parameter set 'papr' \(this system has: "
                                            r"'nominal', 'paper'\)"):
-            system.simulate(parameter_set="papr", stop_time=0.02)
+            simulate(system, parameter_set="papr", stop_time=0.02)
     with SspSystem(stub_ssp, ssd_name="paper.ssd") as variant:
         assert variant.parameter_set_names == ["paper"]
         assert variant.parameter_values()["plant.current_y"] == 0.1
@@ -350,7 +344,7 @@ def test_parameter_sets_are_chosen_by_name_like_libcosim(stub_ssp):
 
 def _short_run(path, **options) -> np.ndarray:
     with SspSystem(path) as system:
-        return system.simulate(stop_time=0.02, progress=False, **options)
+        return simulate(system, stop_time=0.02, progress=False, **options)
 
 
 def test_parameter_sets_and_overrides_reach_the_fmus(stub_ssp, stub_fmus):
@@ -377,8 +371,8 @@ def test_parameter_sets_and_overrides_reach_the_fmus(stub_ssp, stub_fmus):
 
 def test_output_interval_inputs_and_csv(stub_ssp, tmp_path):
     with SspSystem(stub_ssp) as system:
-        every = system.simulate(stop_time=0.1, progress=False, record_inputs=True)
-        thinned = system.simulate(stop_time=0.1, progress=False, output_interval=3)
+        every = simulate(system, stop_time=0.1, progress=False, record_inputs=True)
+        thinned = simulate(system, stop_time=0.1, progress=False, output_interval=3)
     assert np.allclose(thinned["time"], [0, 0.03, 0.06, 0.09, 0.1])
     assert np.array_equal(thinned["plant.x"], every["plant.x"][[0, 3, 6, 9, 10]])
     assert "plant.thrust_cmd_1" in every.dtype.names and "plant.thrust_cmd_1" not in \
@@ -417,9 +411,9 @@ def test_inline_parameter_values_with_a_prefix(unpacked):
 
 def test_progress_line_on_request_only(stub_ssp, capsys):
     with SspSystem(stub_ssp) as system:
-        system.simulate(stop_time=0.02, progress=True)
+        simulate(system, stop_time=0.02, progress=True)
         shown = capsys.readouterr().err
-        system.simulate(stop_time=0.02, progress=False)
+        simulate(system, stop_time=0.02, progress=False)
         quiet = capsys.readouterr().err
     assert re.fullmatch(r"\r\[ssp\] auvms_stub: t = 0.02 s of 0.02 s \(100 %\)"
                         r"(, [0-9.]+x real time)?\n", shown)
@@ -464,7 +458,7 @@ def _libcosim_values(folder: Path, ssd: str, steps: int) -> dict[str, float]:
 def test_libcosim_runs_the_same_parameter_set_as_the_master(unpacked, ssd, parameter_set):
     theirs = _libcosim_values(unpacked, ssd, steps=5)
     with SspSystem(unpacked) as system:
-        ours = system.simulate(parameter_set=parameter_set, stop_time=0.05, progress=False)[-1]
+        ours = simulate(system, parameter_set=parameter_set, stop_time=0.05, progress=False)[-1]
         values = system.parameter_values(parameter_set)
     assert theirs["plant.current_x"] == values["plant.current_x"] == \
         (0.2 if parameter_set else 0.0)
@@ -479,9 +473,9 @@ def test_libcosim_runs_the_same_parameter_set_as_the_master(unpacked, ssd, param
 
 def test_a_variant_ssd_equals_its_named_set(stub_ssp):
     with SspSystem(stub_ssp) as system:
-        named = system.simulate(parameter_set="paper", stop_time=0.05, progress=False)
+        named = simulate(system, parameter_set="paper", stop_time=0.05, progress=False)
     with SspSystem(stub_ssp, ssd_name="paper.ssd") as variant:
-        alone = variant.simulate(stop_time=0.05, progress=False)
+        alone = simulate(variant, stop_time=0.05, progress=False)
     assert named.dtype == alone.dtype
     assert all(np.array_equal(named[n], alone[n]) for n in named.dtype.names)
 
@@ -546,6 +540,29 @@ def test_bad_system_descriptions_name_the_problem(unpacked, old, new, error, mes
         SspSystem(unpacked)
 
 
+def _with_member(archive: bytes, name: str, change) -> bytes:
+    """The zip `archive` with member `name` replaced by change(its bytes)."""
+    stream = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(archive)) as source, zipfile.ZipFile(stream, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            target.writestr(item, change(data) if item.filename == name else data)
+    return stream.getvalue()
+
+
+def test_an_fmu_bundling_another_version_of_the_library_is_refused(stub_ssp, tmp_path):
+    """The FMUs of one process share its modules, and this process runs the checkout's
+    library: an FMU that bundles another version of it would silently run this one."""
+    other = tmp_path / "other_version.ssp"
+    other.write_bytes(_with_member(stub_ssp.read_bytes(), "resources/StubController.fmu",
+                                   lambda fmu: _with_member(fmu, "resources/auvmslib/signals.py",
+                                                            lambda code: code + b"# v2\n")))
+    with pytest.raises(SspError, match=r"component 'controller': resources/StubController.fmu "
+                                       r"bundles another version of the model library "
+                                       r"\(auvmslib/signals.py differs from .*rebuild the FMU"):
+        SspSystem(other)
+
+
 def test_a_step_size_hint_other_than_the_step_is_refused(unpacked):
     _edit_ssd(unpacked, '</ssd:ParameterBindings>\n      </ssd:Component>\n      '
                         '<ssd:Component name="plant"',
@@ -555,8 +572,8 @@ def test_a_step_size_hint_other_than_the_step_is_refused(unpacked):
     with SspSystem(unpacked) as system:
         with pytest.raises(SspUnsupported, match="component 'controller': osp:StepSizeHint 0.05 "
                                                  r"differs from the step 0.01 \(multi-rate"):
-            system.simulate(stop_time=0.02)
-        assert len(system.simulate(stop_time=0.1, step_size=0.05, progress=False)) == 3
+            simulate(system, stop_time=0.02)
+        assert len(simulate(system, stop_time=0.1, step_size=0.05, progress=False)) == 3
 
 
 def test_a_parameter_set_naming_an_unknown_variable(unpacked):
@@ -579,24 +596,24 @@ def test_bad_run_requests(stub_ssp):
     with SspSystem(stub_ssp) as system:
         with pytest.raises(SspError, match=r"parameter override 'plant.x00': 'x00' is not a "
                                            r"variable of component 'plant'"):
-            system.simulate(parameters={"plant.x00": 1.0}, stop_time=0.02)
+            simulate(system, parameters={"plant.x00": 1.0}, stop_time=0.02)
         with pytest.raises(SspError, match="parameter override 'plant.x_m': not a parameter"):
-            system.simulate(parameters={"plant.x_m": 1.0}, stop_time=0.02)
+            simulate(system, parameters={"plant.x_m": 1.0}, stop_time=0.02)
         with pytest.raises(SspError, match="not a whole number of steps"):
-            system.simulate(stop_time=0.015)
+            simulate(system, stop_time=0.015)
         with pytest.raises(SspError, match="step size -0.01 refused"):
-            system.simulate(stop_time=1.0, step_size=-0.01)
+            simulate(system, stop_time=1.0, step_size=-0.01)
 
 
 def test_an_fmu_error_during_the_run_names_component_and_time(stub_ssp):
     with SspSystem(stub_ssp) as system:
         with pytest.raises(SspSimulationError, match=r"component 'plant' \(AuvmsPlant\) failed "
                                                      r"while setting parameters: .*l1"):
-            system.simulate(parameters={"plant.l1": -1.0}, stop_time=0.02, progress=False)
+            simulate(system, parameters={"plant.l1": -1.0}, stop_time=0.02, progress=False)
         with pytest.raises(SspSimulationError, match=r"component 'controller' \(StubController\) "
                                                      r"failed in the step from t = 0.03 s: "
                                                      r"stand-in failure requested from t = 0.025$"):
-            system.simulate(parameters={"controller.fail_from": 0.025}, stop_time=0.05,
+            simulate(system, parameters={"controller.fail_from": 0.025}, stop_time=0.05,
                             progress=False)
         # the instances of the failed run were freed: the system runs again
-        assert len(system.simulate(stop_time=0.02, progress=False)) == 3
+        assert len(simulate(system, stop_time=0.02, progress=False)) == 3

@@ -8,9 +8,11 @@ import time
 
 import pytest
 
-from orchestration import cli, sweep, sweep_exec, sweep_report
-from orchestration.cli import UsageError
-from orchestration.ssp_build import ssp_path
+from auvmslib.interface import CONTROLLERS
+from orchestration import cli, sweep, sweep_exec
+from orchestration.errors import UsageError
+from orchestration.metrics import METRIC_COLUMNS
+from orchestration.paths import ssp_path
 from orchestration.sweep import parse_param, parse_seeds, parse_values
 
 STOP = "1"
@@ -87,7 +89,7 @@ def _study(*args):
 def test_presets_run_counts_and_per_controller_mapping():
     counts = {name: len(_study("--preset", name)[1]) for name in sweep.PRESETS}
     assert counts == {"kc": 33, "gamma": 30, "lambda": 33, "inertia": 33}
-    study, specs = _study("--preset", "fig15a", *[x for c in cli.CONTROLLERS
+    study, specs = _study("--preset", "fig15a", *[x for c in CONTROLLERS
                                                   for x in ("-c", c)])
     assert len(specs) == 132 and study.name == "kc-paper-rsiflc-cflc-smc-pid"
     at_5 = {s.system: dict(s.overrides) for s in specs
@@ -131,7 +133,7 @@ def test_bad_input_is_one_line_exit_2_before_any_run(tmp_path, capsys, args, fra
 
 
 # -- execution -------------------------------------------------------------------------------
-METRICS = list(sweep_exec.METRIC_COLUMNS)
+METRICS = list(METRIC_COLUMNS)
 
 
 def test_local_and_dask_executions_give_identical_metrics(tmp_path):
@@ -139,13 +141,13 @@ def test_local_and_dask_executions_give_identical_metrics(tmp_path):
     args = ["--param", "controller.Kc=2,20", "--seeds", "2", "--stop-time", STOP, "-q"]
     results = {}
     study, specs = _study(*args, "-o", str(tmp_path / "local"))
-    assert sweep_exec.run_study(study, specs, jobs=2, quiet=True,
-                                report=sweep_report) == 0
+    assert sweep_exec.run_study(study, specs, jobs=2, quiet=True).executed == 4
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                       dashboard_address=None) as cluster:
         study, specs = _study(*args, "-o", str(tmp_path / "dask"))
-        assert sweep_exec.run_study(study, specs, scheduler=cluster.scheduler_address,
-                                    quiet=True, report=sweep_report) == 0
+        done = sweep_exec.run_study(study, specs, scheduler=cluster.scheduler_address,
+                                    quiet=True)
+        assert (done.executed, done.failed, done.interrupted) == (4, 0, False)
     for where in ("local", "dask"):
         rows = read_rows(tmp_path / where)
         assert len(rows) == 4 and {r["status"] for r in rows} == {"ok"}

@@ -12,11 +12,12 @@ from fmpy.validation import validate_fmu
 from auvmslib.parameters import ParameterError
 from auvmslib.trajectory import (JOINT_TOLERANCE, Profile, Trajectory,
                                  TrajectorySettings)
-from orchestration.build import build_fmu, fmu_path, is_stale
+from orchestration.build import build_fmu, is_stale
+from orchestration.paths import fmu_path
 
 LOOP = Trajectory()
 JOINTS = (30.0, 60.0, 90.0, 120.0, 150.0)
-# The points the paper's text says the loop passes through (paper-notes.md).
+# The points the paper's text says the loop passes through (docs/paper.md).
 LOOP_POINTS = {0.0: (2.5, 0.5), 30.0: (2.5, 2.5), 60.0: (1.7, 1.7), 90.0: (0.9, 0.9),
                120.0: (-1.5, 3.0), 150.0: (-1.5, -0.5), 180.0: (2.5, 0.5)}
 ARC_SPEED = 0.8 * math.radians(3.0)  # radius 0.8 m at 3 deg/s

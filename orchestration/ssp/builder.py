@@ -8,8 +8,11 @@ Each archive holds the three FMUs under resources/, the parameter sets of ssp/pa
   nominal.ssd, paper.ssd  the same system binding one set only, for hosts that cannot choose
                        a set by name (libcosimpy, the cosim command line) or that apply every
                        binding of a component (the SSP 1.0 text's reading).
-An archive is rebuilt only when the digest of its inputs (FMUs, parameter sets, this file)
-differs from the one recorded beside it. `python -m orchestration.ssp_build [--force]`.
+An archive is rebuilt only when the digest of its inputs (FMUs, parameter sets, this file and
+format.py) differs from the one recorded beside it. The components, connections, default
+experiment and parameter sets are those of auvmslib.interface. `python -m
+orchestration.ssp.builder [--force]` builds the archives of FMUs already built
+(orchestration/build.py builds both).
 """
 from __future__ import annotations
 
@@ -23,34 +26,15 @@ from pathlib import Path
 from fmpy import read_model_description
 from lxml import etree
 
-from orchestration.build import FMU_SOURCES, PROJECT_ROOT, fmu_path
-from orchestration.ssp_master import NS, OSP_ANNOTATION_TYPE, SspError, validate_against_schema
+from auvmslib.interface import (CONNECTIONS, CONTROLLERS, DEFAULT_EXPERIMENT, PARAMETER_SETS,
+                                system_components)
 
-SSP_DIR = PROJECT_ROOT / "build" / "ssp"
-PARAMETER_SET_DIR = PROJECT_ROOT / "ssp" / "parameter_sets"
-# The first set is the default one (libcosim: each component's first binding).
-PARAMETER_SETS = ("nominal", "paper")
-CONTROLLER_MODELS = {"rsiflc": "RsiflcController", "cflc": "CflcController",
-                     "smc": "SmcController", "pid": "PidController"}
-TRAJECTORY_MODEL = "TaskTrajectory"
-PLANT_MODEL = "AuvmsPlant"
-START_TIME, STOP_TIME, STEP_SIZE = 0.0, 180.0, 0.01
+from orchestration.errors import SspBuildError, SspError
+from orchestration.paths import PARAMETER_SET_DIR, PROJECT_ROOT, fmu_path, ssp_path
+from orchestration.ssp.format import (BASE_UNIT_KEYS, NS, OSP_ANNOTATION_TYPE, base_unit,
+                                      is_default_base_unit_value, validate_against_schema)
 
-# The connections of interfaces.md: names match across components.
-TRAJECTORY_SIGNALS = ("xd", "yd", "vxd", "vyd", "axd", "ayd")
-MEASURED_SIGNALS = tuple(f"{name}_m" for name in
-                         ("x", "y", "psi", "u", "v", "r", "q1", "q2", "dq1", "dq2"))
-ACTUATOR_SIGNALS = ("thrust_cmd_1", "thrust_cmd_2", "thrust_cmd_3", "thrust_cmd_4",
-                    "tau_cmd_1", "tau_cmd_2")
-CONNECTIONS = (*[("trajectory", s, "controller", s) for s in TRAJECTORY_SIGNALS],
-               *[("plant", s, "controller", s) for s in MEASURED_SIGNALS],
-               *[("controller", s, "plant", s) for s in ACTUATOR_SIGNALS])
 SSD_NSMAP = {p: NS[p] for p in ("ssd", "ssc", "ssv", "osp")}  # libcosim matches these prefixes
-BASE_UNIT_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
-
-
-class SspBuildError(ValueError):
-    """The FMUs or parameter sets do not fit the interface contract."""
 
 
 @dataclass(frozen=True)
@@ -64,15 +48,9 @@ class ParameterSetSource:
         return f"resources/{self.path.name}"
 
 
-def ssp_path(controller: str) -> Path:
-    return SSP_DIR / f"auvms_{controller}.ssp"
-
-
 def system_fmus(controller: str) -> dict[str, Path]:
     """Component name -> FMU of the system with `controller`, in SSD order."""
-    return {"trajectory": fmu_path(TRAJECTORY_MODEL),
-            "controller": fmu_path(CONTROLLER_MODELS[controller]),
-            "plant": fmu_path(PLANT_MODEL)}
+    return {c.name: fmu_path(c.model.name) for c in system_components(controller)}
 
 
 def parameter_set_sources(components, directory: Path = PARAMETER_SET_DIR,
@@ -97,7 +75,7 @@ def _check_connections(descriptions: dict) -> None:
                     f"a {variable.type} {variable.causality}"
                 raise SspBuildError(
                     f"{descriptions[component].coSimulation.modelIdentifier}: '{name}' must be "
-                    f"a Real {causality} (interfaces.md), but it is {found}")
+                    f"a Real {causality} (docs/interfaces.md), but it is {found}")
         units = (_variables(descriptions[start])[start_name].unit,
                  _variables(descriptions[end])[end_name].unit)
         if units[0] != units[1]:
@@ -149,8 +127,7 @@ def _unit_definitions(descriptions: dict) -> dict[str, tuple]:
     units: dict[str, tuple] = {}
     for component, description in descriptions.items():
         for unit in description.unitDefinitions:
-            base = tuple(getattr(unit.baseUnit, k) for k in BASE_UNIT_KEYS) \
-                if unit.baseUnit is not None else tuple([0] * 8 + [1.0, 0.0])
+            base = base_unit(lambda key, base=unit.baseUnit: getattr(base, key, None))
             if units.setdefault(unit.name, base) != base:
                 raise SspBuildError(f"unit '{unit.name}' is defined differently in the FMU of "
                                     f"component '{component}'")
@@ -161,10 +138,10 @@ def ssd_document(system_name: str, description_text: str, fmus: dict[str, Path],
                  descriptions: dict, bindings: list[ParameterSetSource],
                  parameter_names: dict[str, list[str]]) -> etree._Element:
     """The SystemStructure.ssd of the system: components with their connectors and
-    parameter bindings, the connections of interfaces.md, units, default experiment."""
+    parameter bindings, the connections of the contract, units, default experiment."""
     root = etree.Element(f"{{{NS['ssd']}}}SystemStructureDescription", nsmap=SSD_NSMAP,
                          name=system_name, version="1.0",
-                         generationTool="auvms-cosim orchestration.ssp_build")
+                         generationTool="auvms-cosim orchestration.ssp.builder")
     system = _element(root, "ssd:System", name=system_name, description=description_text)
     elements = _element(system, "ssd:Elements")
     used_units = set()
@@ -198,14 +175,15 @@ def ssd_document(system_name: str, description_text: str, fmus: dict[str, Path],
     for name in used_units:
         base = _element(_element(units, "ssc:Unit", name=name), "ssc:BaseUnit")
         for key, value in zip(BASE_UNIT_KEYS, definitions[name]):
-            if value != (1.0 if key == "factor" else 0):
-                base.set(key, repr(float(value)) if key in ("factor", "offset") else str(value))
-    experiment = _element(root, "ssd:DefaultExperiment", startTime=repr(START_TIME),
-                          stopTime=repr(STOP_TIME))
+            if not is_default_base_unit_value(key, value):
+                base.set(key, repr(value) if isinstance(value, float) else str(value))
+    experiment = _element(root, "ssd:DefaultExperiment",
+                          startTime=repr(DEFAULT_EXPERIMENT.start),
+                          stopTime=repr(DEFAULT_EXPERIMENT.stop))
     annotation = _element(_element(experiment, "ssd:Annotations"), "ssc:Annotation",
                           type=OSP_ANNOTATION_TYPE)
     _element(_element(annotation, "osp:Algorithm"), "osp:FixedStepAlgorithm",
-             baseStepSize=repr(STEP_SIZE))
+             baseStepSize=repr(DEFAULT_EXPERIMENT.step))
     return root
 
 
@@ -254,7 +232,9 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
 
 # -- the build step --------------------------------------------------------------------------
 def input_digest(fmus: dict[str, Path], parameter_set_dir: Path = PARAMETER_SET_DIR) -> str:
-    digest = hashlib.sha256(Path(__file__).read_bytes())
+    digest = hashlib.sha256()
+    for source in (Path(__file__), Path(__file__).with_name("format.py")):
+        digest.update(source.read_bytes())
     for component, fmu in fmus.items():
         digest.update(component.encode() + fmu.name.encode() + fmu.read_bytes())
     for source in parameter_set_sources(fmus, parameter_set_dir):
@@ -280,24 +260,14 @@ def build_ssp(controller: str, force: bool = False, quiet: bool = False) -> Path
     if not quiet:
         print(f"[build] {target.name}", file=sys.stderr, flush=True)
     write_ssp(target, f"auvms_{controller}",
-              f"AUVMS task-space tracking with the {CONTROLLER_MODELS[controller]}", fmus)
+              f"AUVMS task-space tracking with the {CONTROLLERS[controller].model.name}", fmus)
     stamp.write_text(digest)
     return target
 
 
 def build_ssps(force: bool = False, quiet: bool = False) -> list[Path]:
-    """Build every system whose FMUs are all in FMU_SOURCES (the build step builds those
-    first); says which are skipped because an FMU source does not exist yet."""
-    built = []
-    for controller, model in CONTROLLER_MODELS.items():
-        absent = [m for m in (TRAJECTORY_MODEL, model, PLANT_MODEL) if m not in FMU_SOURCES]
-        if absent:
-            if not quiet:
-                print(f"[build] auvms_{controller}.ssp skipped: no FMU source for "
-                      f"{', '.join(absent)} in orchestration/build.py", file=sys.stderr)
-            continue
-        built.append(build_ssp(controller, force=force, quiet=quiet))
-    return built
+    """Build the system of every controller of the registry (its FMUs must be built)."""
+    return [build_ssp(controller, force=force, quiet=quiet) for controller in CONTROLLERS]
 
 
 def main(argv: list[str] | None = None) -> int:
