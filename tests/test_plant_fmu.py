@@ -1,7 +1,6 @@
-"""The built AuvmsPlant FMU, run through FMPy: the interface of interfaces.md, fmpy validate,
+"""The built AuvmsPlant FMU, run through FMPy: the interface of docs/interfaces.md, fmpy validate,
 agreement with the model library, reproducible noise, independence of the communication
 step, and the reference output fmus/plant/reference/AuvmsPlant_ref.csv."""
-import importlib.util
 import math
 import zipfile
 from dataclasses import fields
@@ -16,9 +15,11 @@ from fmpy.validation import validate_fmu
 from auvmslib.parameters import PlantParameters
 from auvmslib.plant import MEASURED, AuvmsPlantModel, PlantSettings
 from fmu_helpers import RecordedFmu
-from orchestration.build import BUNDLED_PACKAGES, PROJECT_ROOT
+from orchestration import reference
+from orchestration.build import BUNDLED_PACKAGES
+from orchestration.paths import PLANT_REFERENCE_CSV
 
-# -- the contract (interfaces.md), written out so that a change of either side shows -----
+# -- the contract (docs/interfaces.md), written out so that a change of either side shows -----
 MEASURED_UNITS = dict(zip(MEASURED, ("m", "m", "rad", "m/s", "m/s", "rad/s", "rad", "rad",
                                      "rad/s", "rad/s")))
 INPUTS = {**{f"thrust_cmd_{i}": "N" for i in range(1, 5)}, "tau_cmd_1": "N.m", "tau_cmd_2": "N.m"}
@@ -27,7 +28,7 @@ TRUE_OUTPUTS = {**MEASURED_UNITS, "ee_x": "m", "ee_y": "m", "ee_vx": "m/s", "ee_
                 "kinetic_energy": "J"}
 MEASURED_OUTPUTS = {f"{name}_m": unit for name, unit in MEASURED_UNITS.items()}
 OUTPUTS = {**MEASURED_OUTPUTS, **TRUE_OUTPUTS}
-# Parameters interfaces.md names: (type, unit or None for no unit).
+# Parameters docs/interfaces.md names: (type, unit or None for no unit).
 PARAMETERS = {
     "hydrodynamics": ("Boolean", None), "current_x": ("Real", "m/s"), "current_y": ("Real", "m/s"),
     "dist_X": ("Real", "N"), "dist_Y": ("Real", "N"), "dist_N": ("Real", "N.m"),
@@ -85,7 +86,7 @@ def run_fmu(fmu: Path, parameters: dict, step: float, n_steps: int, hold: int = 
 
 
 def library_outputs(model: AuvmsPlantModel) -> dict:
-    """The FMU's outputs, named as interfaces.md names them, from the model library."""
+    """The FMU's outputs, named as docs/interfaces.md names them, from the model library."""
     (ee, ee_v), (thrust, torque) = model.end_effector(), model.actuator_outputs()
     values = {f"{name}_m": value for name, value in zip(MEASURED, model.measured())}
     values.update(zip(MEASURED, model.true_measured()))
@@ -238,24 +239,13 @@ def test_trajectory_does_not_depend_on_communication_step_when_turn_limit_binds(
 
 # -- reference output ------------------------------------------------------------------------
 
-REFERENCE_DIR = PROJECT_ROOT / "fmus" / "plant" / "reference"
-
-
-def load_reference_script():
-    spec = importlib.util.spec_from_file_location("make_reference",
-                                                  REFERENCE_DIR / "make_reference.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_fmu_reproduces_reference_output(plant_fmu):
     """A physics change shows up here as a diff; regenerate the reference with
-    fmus/plant/reference/make_reference.py only when the change is intended."""
-    reference = read_csv(REFERENCE_DIR / "AuvmsPlant_ref.csv")
-    result = load_reference_script().simulate(plant_fmu)
-    assert reference.dtype.names == result.dtype.names == ("time", *OUTPUTS)
-    assert len(result) == len(reference) == 101
-    for name in reference.dtype.names:
-        np.testing.assert_allclose(result[name], reference[name], rtol=1e-9, atol=1e-9,
+    `python -m orchestration.reference` only when the change is intended."""
+    expected = read_csv(PLANT_REFERENCE_CSV)
+    result = reference.simulate(plant_fmu)
+    assert expected.dtype.names == result.dtype.names == ("time", *OUTPUTS)
+    assert len(result) == len(expected) == 101
+    for name in expected.dtype.names:
+        np.testing.assert_allclose(result[name], expected[name], rtol=1e-9, atol=1e-9,
                                    err_msg=name)

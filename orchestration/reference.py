@@ -1,5 +1,5 @@
-"""Reference output of the AuvmsPlant FMU, in the style of the Modelica Reference-FMUs:
-AuvmsPlant_ref.csv beside this script holds every output of a short open-loop run.
+"""The plant FMU's reference output, in the style of the Modelica Reference-FMUs:
+fmus/plant/reference/AuvmsPlant_ref.csv holds every output of a short open-loop run.
 
 Scenario: the paper's environment (current (0.2, 0.1) m/s, disturbance (10 N, 5 N, 0.5 N.m,
 0.2 N.m, 0.1 N.m), position noise mean 0.01 m and std 0.01 m, yaw noise std 0.2 deg, seed 1),
@@ -8,10 +8,12 @@ the default start pose, fixed commands thrust_cmd = (20, 10, 5, -5) N, tau_cmd =
 
 tests/test_plant_fmu.py checks that the current FMU reproduces the file within 1e-9, so any
 change of the plant's behaviour shows up as a diff. After an intended change, rebuild the
-FMU and regenerate the file:
+FMU (if stale) and regenerate the file:
 
-    .venv/bin/python fmus/plant/reference/make_reference.py
+    .venv/bin/python -m orchestration.reference
 """
+from __future__ import annotations
+
 import math
 import sys
 from pathlib import Path
@@ -20,7 +22,11 @@ import numpy as np
 from fmpy import simulate_fmu
 from fmpy.util import write_csv
 
-REFERENCE_CSV = Path(__file__).resolve().parent / "AuvmsPlant_ref.csv"
+from auvmslib.interface import PLANT
+
+from orchestration.build import build_fmu, is_stale
+from orchestration.paths import PLANT_REFERENCE_CSV, fmu_path
+
 STOP_TIME = 10.0
 COMMUNICATION_STEP = 0.01
 ROWS_PER_OUTPUT = 10  # written every 0.1 s
@@ -41,14 +47,13 @@ def simulate(fmu: Path) -> np.ndarray:
     return result[::ROWS_PER_OUTPUT]
 
 
-def main() -> None:
-    sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
-    from orchestration.build import build_fmu, fmu_path, is_stale
-    if is_stale("AuvmsPlant"):
-        build_fmu("AuvmsPlant")
-    write_csv(REFERENCE_CSV, simulate(fmu_path("AuvmsPlant")))
-    print(f"wrote {REFERENCE_CSV}")
+def main() -> int:
+    if is_stale(PLANT.name):
+        build_fmu(PLANT.name)
+    write_csv(PLANT_REFERENCE_CSV, simulate(fmu_path(PLANT.name)))
+    print(f"wrote {PLANT_REFERENCE_CSV}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
