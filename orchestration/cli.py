@@ -114,7 +114,7 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def command_run(args) -> int:
-    systems = runs.named_systems(args.controller, getattr(args, "ssp", None))
+    systems = runs.named_systems(args.controller, args.ssp)
     output = args.output or RESULTS_DIR / args.scenario
     print(runs.compare_scenario(systems, args.scenario, dict(args.set), args.stop_time,
                                 args.step, args.jobs, output, args.quiet))

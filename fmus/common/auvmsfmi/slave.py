@@ -112,7 +112,6 @@ class AuvmsSlave(Fmi2Slave):
                 self.declare(spec)
 
     # -- declaring variables ---------------------------------------------------------------
-
     def declare(self, spec: VariableSpec) -> None:
         """Register one Real, Integer or Boolean variable, its value stored in self.values."""
         kind = {"Real": Real, "Integer": Integer, "Boolean": Boolean}[spec.type]

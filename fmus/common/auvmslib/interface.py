@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 from functools import cache
-from pathlib import PurePosixPath
 
 from .control import NOMINAL_MODEL_PARAMETERS, TaskControlSettings
 from .controllers import CflcLaw, PidLaw, RsiflcLaw, SmcLaw
@@ -34,10 +33,6 @@ class Model:
     name: str
     description: str
     adapter: str
-
-    @property
-    def folder(self) -> str:
-        return str(PurePosixPath(self.adapter).parent)
 
 
 @dataclass(frozen=True)
