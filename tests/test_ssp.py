@@ -576,19 +576,18 @@ def test_a_step_size_hint_other_than_the_step_is_refused(unpacked):
         assert len(simulate(system, stop_time=0.1, step_size=0.05, progress=False)) == 3
 
 
-def test_a_parameter_set_naming_an_unknown_variable(unpacked):
-    path = unpacked / "resources" / "plant.paper.ssv"
-    path.write_text(path.read_text().replace('name="current_x"', 'name="current_z"'))
-    with pytest.raises(SspError, match=r"parameter set 'paper' \(resources/plant.paper.ssv\): "
-                                       r"'current_z' is not a variable of component 'plant'"):
-        SspSystem(unpacked)
-
-
-def test_an_ssv_failing_the_schema(unpacked):
-    path = unpacked / "resources" / "controller.nominal.ssv"
-    path.write_text(path.read_text().replace('<ssv:Real value="1"/>', '<ssv:Real value="x"/>'))
-    with pytest.raises(SspError, match=r"parameter set resources/controller.nominal.ssv does "
-                                       r"not conform to the SSP 1.0 ssv schema"):
+@pytest.mark.parametrize("name, old, new, message", [
+    ("plant.paper.ssv", 'name="current_x"', 'name="current_z"',
+     r"parameter set 'paper' \(resources/plant.paper.ssv\): 'current_z' is not a variable of "
+     r"component 'plant'"),
+    ("controller.nominal.ssv", '<ssv:Real value="1"/>', '<ssv:Real value="x"/>',
+     r"parameter set resources/controller.nominal.ssv does not conform to the SSP 1.0 ssv "
+     r"schema"),
+])
+def test_bad_parameter_sets_name_the_problem(unpacked, name, old, new, message):
+    path = unpacked / "resources" / name
+    path.write_text(path.read_text().replace(old, new))
+    with pytest.raises(SspError, match=message):
         SspSystem(unpacked)
 
 
