@@ -13,13 +13,14 @@ from fmpy.util import read_csv
 from fmpy.validation import validate_fmu
 
 from auvmslib.parameters import PlantParameters
-from auvmslib.plant import MEASURED, AuvmsPlantModel, PlantSettings
+from auvmslib.plant import AuvmsPlantModel, PlantSettings
 from fmu_helpers import RecordedFmu
 from orchestration import reference
 from orchestration.build import BUNDLED_PACKAGES
 from orchestration.paths import PLANT_REFERENCE_CSV
 
 # -- the contract (docs/interfaces.md), written out so that a change of either side shows -----
+MEASURED = ("x", "y", "psi", "u", "v", "r", "q1", "q2", "dq1", "dq2")
 MEASURED_UNITS = dict(zip(MEASURED, ("m", "m", "rad", "m/s", "m/s", "rad/s", "rad", "rad",
                                      "rad/s", "rad/s")))
 INPUTS = {**{f"thrust_cmd_{i}": "N" for i in range(1, 5)}, "tau_cmd_1": "N.m", "tau_cmd_2": "N.m"}
