@@ -8,10 +8,11 @@ from fmpy.validation import validate_fmu
 
 from auvmslib import spd5
 from auvmslib.closed_loop import simulate
-from auvmslib.control import TaskControlSettings, TaskSpaceController, TaskState
+from auvmslib.control import TaskControlSettings, TaskSpaceController, TaskState, \
+    thruster_pseudo_inverse
 from auvmslib.controllers import LAWS, CflcLaw, PidLaw, PidSettings, RsiflcLaw, \
     RsiflcSettings, SmcLaw, SmcSettings, TaskController
-from auvmslib.dynamics import end_effector
+from auvmslib.dynamics import end_effector, thruster_matrix
 from auvmslib.parameters import ParameterError, PlantParameters
 from auvmslib.plant import AuvmsPlantModel, PlantSettings
 from auvmslib.trajectory import Trajectory
@@ -150,6 +151,19 @@ def test_null_space_force_does_not_move_the_end_effector():
     np.testing.assert_allclose(jac @ np.linalg.solve(mass, jac.T @ force),
                                np.linalg.solve(state.M_mu, force), rtol=1e-10)
     np.testing.assert_allclose(np.array(state.M_mu) @ state.M_mu_inv, np.eye(2), atol=1e-12)
+
+
+@pytest.mark.parametrize("tx, ty", [(0.35, 0.2), (1.7, 0.01), (0.0, 0.3), (0.0, 0.0)])
+def test_thruster_pseudo_inverse_is_the_svd_one_in_closed_form(tx, ty):
+    """pinv(B) = B^T (B B^T)^-1 (rows of B orthogonal): the Moore-Penrose inverse numpy's SVD
+    gives to rounding, and a right inverse of B wherever B has full rank."""
+    params = PlantParameters(thruster_x=tx, thruster_y=ty)
+    closed, b = np.array(thruster_pseudo_inverse(params)), thruster_matrix(params)
+    np.testing.assert_allclose(closed, np.linalg.pinv(b), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(b @ closed @ b, b, atol=1e-15)  # Penrose conditions
+    np.testing.assert_allclose(closed @ b @ closed, closed, atol=1e-15)
+    np.testing.assert_allclose((b @ closed).T, b @ closed, atol=1e-15)
+    np.testing.assert_allclose((closed @ b).T, closed @ b, atol=1e-15)
 
 
 def test_controller_state_save_and_restore_repeats_a_step_exactly():

@@ -25,10 +25,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
-import numpy as np
-
 from . import spd5
-from .dynamics import AuvmsDynamics, end_effector_kinematics, thruster_matrix
+from .dynamics import AuvmsDynamics, end_effector_kinematics
 from .parameters import NONNEGATIVE, POSITIVE, PlantParameters, param_field, validate_fields, \
     validate_parameters
 
@@ -112,6 +110,20 @@ def _clip(value: float, limit: float) -> float:
     return -limit if value < -limit else limit if value > limit else value
 
 
+def thruster_pseudo_inverse(params: PlantParameters) -> tuple:
+    """pinv(B) of dynamics.thruster_matrix in closed form, one row per thruster T1..T4.
+
+    The rows of B are orthogonal for this layout, so B B^T = diag(2, 2, 2 (ty^2 + tx^2)) and
+    pinv(B) = B^T (B B^T)^-1; without a lever (tx = ty = 0) the yaw column is 0. Unlike an
+    SVD (np.linalg.pinv, which also leaves 1e-16 where the zeros belong) the closed form is
+    the same bit for bit in the native model code."""
+    ty, tx = params.thruster_y, params.thruster_x
+    yaw = 2.0 * (ty * ty + tx * tx)
+    if yaw == 0.0:
+        return (0.5, 0.0, 0.0), (0.5, 0.0, 0.0), (0.0, 0.5, 0.0), (0.0, 0.5, 0.0)
+    return (0.5, 0.0, -ty / yaw), (0.5, 0.0, ty / yaw), (0.0, 0.5, tx / yaw), (0.0, 0.5, -tx / yaw)
+
+
 class TaskSpaceController:
     """The shared machinery; a control law supplies the task force."""
 
@@ -120,7 +132,7 @@ class TaskSpaceController:
         self.params = validate_parameters(params)
         self.settings = settings.validate()
         self.nominal = AuvmsDynamics(params.scaled(settings.model_scale), hydrodynamics=True)
-        self.B_pinv = tuple(tuple(row) for row in np.linalg.pinv(thruster_matrix(params)).tolist())
+        self.B_pinv = thruster_pseudo_inverse(params)
         s, p = settings, params
         a1, a12 = s.rest_q1, s.rest_q1 + s.rest_q2
         # End-effector offset of the rest pose in the body frame, then turned by rest_psi.
