@@ -326,18 +326,20 @@ def test_plant_refusals_leave_the_state_as_it_was(native):
     state and time of the last good step."""
     settings = PlantSettings(dist_tau1=1e300, dist_tau2=-1e300)
     py, c = python_plant(PARAMS, settings), native.plant(PARAMS, settings)
-    for k in range(20):
+    failure = None
+    for _ in range(20):
+        failure = native.plant_step(c, 0.01)
         try:
             py.step(0.01)
         except (SimulationError, ValueError):
+            assert failure is not None, "Python refused a step that C took"
             break
-    failure = native.plant_step(c, 0.01)
-    while failure is None:
-        failure = native.plant_step(c, 0.01)
+        assert failure is None, f"C refused a step that Python took: {failure}"
+    assert failure is not None
     assert failure.startswith("the plant state became non-finite during the step from t = ")
     assert "(first bad entries: " in failure
     time, x = native.plant_x(c)
-    assert (time, x) == (py.time, py._x) and time == pytest.approx(0.01 * k)
+    assert (time, x) == (py.time, py._x) and all(map(math.isfinite, x))
     assert native.plant_step(c, math.nan) == "the plant's step size must be finite, not nan"
     assert "RK4 blocks" in native.plant_step(c, 1e9)
     assert native.plant_x(c) == (time, x)
