@@ -16,7 +16,7 @@ from orchestration.paths import LIBRARY_DIR, PROJECT_ROOT
 LAYERS = {
     # The model library: plain Python, no FMI.
     "auvmslib": 0, "auvmslib.parameters": 0, "auvmslib.signals": 0, "auvmslib.fuzzy": 0,
-    "auvmslib.spd5": 0,
+    "auvmslib.spd5": 0, "auvmslib.noise": 0,
     "auvmslib.dynamics": 1, "auvmslib.trajectory": 1,
     "auvmslib.plant": 2, "auvmslib.control": 2,
     "auvmslib.controllers": 3,
@@ -35,7 +35,7 @@ LAYERS = {
     "orchestration.ssp": 11, "orchestration.ssp.format": 11, "orchestration.ssp.results": 11,
     "orchestration.ssp.reader": 12,
     "orchestration.ssp.master": 13, "orchestration.ssp.builder": 13,
-    "orchestration.build": 14,
+    "orchestration.build": 14, "orchestration.native_codegen": 14,
     "orchestration.metrics": 15,
     "orchestration.figures": 16, "orchestration.report": 16, "orchestration.regression": 16,
     "orchestration.in_process": 16,
