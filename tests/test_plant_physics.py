@@ -1,9 +1,11 @@
 """Physics of the plant model library (auvmslib.dynamics, auvmslib.plant), without FMI.
 
-Structure checks of M and C (symmetry, positive definiteness, skew symmetry of Mdot - 2C,
-Christoffel symbols from finite differences of M), analytic values, kinematics against the
-formulas of interfaces.md, and invariants of simulated motion: energy, momentum, dissipation,
-drift with a current, the Munk moment, and convergence in the sub-step length.
+Structure checks of the fast path's M and C (symmetry, positive definiteness, Christoffel
+symbols from finite differences of M), analytic values, kinematics against the formulas of
+docs/interfaces.md, the integrator (textbook RK4 of derivatives()), and invariants of
+simulated motion: energy, momentum, dissipation, drift with a current, the Munk moment, and
+convergence in the sub-step length. The matrix reference form and its identities:
+test_dynamics_reference.py.
 """
 import math
 from dataclasses import replace
@@ -67,61 +69,6 @@ def test_mass_matrix_is_symmetric_positive_definite(dynamics):
         assert eigenvalues.min() > 1e-4 * eigenvalues.max(), (q, eigenvalues)
 
 
-def test_mdot_minus_two_c_is_skew_symmetric(dynamics):
-    for q, qd in random_states(2):
-        n = mass_derivative(dynamics, q, qd) - 2 * dynamics.coriolis_matrix(q, qd)
-        scale = np.abs(n).max()
-        assert scale > 1e-2  # the check is not vacuous
-        np.testing.assert_allclose(n + n.T, 0, atol=1e-10 * scale)
-
-
-def generic_damping(dyn: AuvmsDynamics, jac: np.ndarray, qd_r: np.ndarray) -> np.ndarray:
-    """D qd_r = sum_b J_b^T d_b from the matrix-form Jacobians: Fossen's vehicle damping and
-    each link's cross-flow drag at its centre."""
-    if not dyn.hydrodynamics:
-        return np.zeros(5)
-    p = dyn.params
-    nu = [jac[b] @ qd_r for b in range(3)]
-    vehicle = -np.array([(p.X_u + p.X_uu * abs(nu[0][0])) * nu[0][0],
-                         (p.Y_v + p.Y_vv * abs(nu[0][1])) * nu[0][1],
-                         (p.N_r + p.N_rr * abs(nu[0][2])) * nu[0][2]])
-    total = jac[0].T @ vehicle
-    for b, (length, cd, radius) in ((1, (p.l1, p.Cd1, p.r1)), (2, (p.l2, p.Cd2, p.r2))):
-        force, moment = cross_flow_drag(nu[b][1], nu[b][2], length / 2, p.rho * cd * radius)
-        total += jac[b].T @ np.array([0.0, force, moment])
-    return total
-
-
-def test_closed_forms_equal_generic_body_jacobians(dynamics):
-    """mass_matrix, bias_vector, damping_vector and kinetic_energy (scalar closed forms, what
-    the simulation uses) against body_jacobians and coriolis_matrix (matrix products)."""
-    current = np.array([0.2, -0.1])
-    for q, qd in random_states(3):
-        jac, _ = dynamics.body_jacobians(q, qd)
-        generic_mass = sum(jac[b].T @ np.diag(dynamics.m_total[b]) @ jac[b] for b in range(3))
-        np.testing.assert_allclose(dynamics.mass_matrix(q), generic_mass, rtol=1e-13, atol=1e-12)
-        c_qd = dynamics.coriolis_matrix(q, qd) @ qd
-        np.testing.assert_allclose(coriolis_vector(dynamics, q, qd), c_qd, rtol=1e-12,
-                                   atol=1e-12 * np.abs(c_qd).max())
-        damping = generic_damping(dynamics, jac, qd)
-        np.testing.assert_allclose(dynamics.damping_vector(q, qd), damping, rtol=1e-12,
-                                   atol=1e-12 * max(1.0, np.abs(damping).max()))
-        qd_r = qd - np.array([*current, 0, 0, 0]) if dynamics.hydrodynamics else qd
-        energy = 0.5 * sum(jac[b] @ qd @ np.diag(dynamics.m_rb[b]) @ jac[b] @ qd
-                           + jac[b] @ qd_r @ np.diag(dynamics.m_a[b]) @ jac[b] @ qd_r
-                           for b in range(3))
-        assert dynamics.kinetic_energy(q, qd, current) == pytest.approx(energy, rel=1e-13)
-
-
-def test_body_jacobian_derivative_equals_finite_differences(dynamics):
-    eps = 1e-6
-    for q, qd in random_states(4):
-        _, jac_dot = dynamics.body_jacobians(q, qd)
-        plus, _ = dynamics.body_jacobians(q + eps * qd)
-        minus, _ = dynamics.body_jacobians(q - eps * qd)
-        np.testing.assert_allclose(jac_dot, (plus - minus) / (2 * eps), rtol=0, atol=1e-8)
-
-
 def test_coriolis_equals_christoffel_symbols_of_mass_matrix(dynamics):
     """Kane's projection of the bodies' Kirchhoff equations must agree with Lagrange's
     equations for the kinetic energy qd^T M(q) qd / 2 (independent: uses M only)."""
@@ -130,16 +77,6 @@ def test_coriolis_equals_christoffel_symbols_of_mass_matrix(dynamics):
         assert np.abs(expected).max() > 1e-2
         np.testing.assert_allclose(coriolis_vector(dynamics, q, qd), expected, rtol=0,
                                    atol=1e-8 * np.abs(expected).max())
-
-
-def test_rigid_body_terms_do_not_depend_on_a_constant_velocity_offset():
-    """Why a constant irrotational current can enter through the relative velocity alone: the
-    rigid-body Coriolis terms are invariant under a constant translation velocity."""
-    vacuum = AuvmsDynamics(PARAMS, hydrodynamics=False)
-    offset = np.array([0.3, -0.7, 0.0, 0.0, 0.0])
-    for q, qd in random_states(6):
-        np.testing.assert_allclose(vacuum.bias_vector(q, qd + offset), vacuum.bias_vector(q, qd),
-                                   rtol=1e-12, atol=1e-12)
 
 
 def test_moving_with_the_current_feels_no_force():
@@ -159,13 +96,13 @@ def test_damping_is_dissipative():
 # -- M: analytic values ----------------------------------------------------------------------
 
 def link_properties(p: PlantParameters):
-    """Per link: rigid inertia, added mass, added inertia (parameters.md formulas, Ca = 1)."""
+    """Per link: rigid inertia, added mass, added inertia (docs/parameters.md formulas, Ca = 1)."""
     return [(m * (3 * r**2 + l**2) / 12, p.rho * math.pi * r**2 * l,
              p.rho * math.pi * r**2 * l**3 / 12)
             for m, l, r in ((p.m1, p.l1, p.r1), (p.m2, p.l2, p.r2))]
 
 
-def test_derived_link_properties_match_parameters_md():
+def test_derived_link_properties_match_the_parameter_table():
     (iz1, a1, ai1), (iz2, a2, ai2) = link_properties(PARAMS)
     np.testing.assert_allclose([iz1, iz2, ai1, ai2], [0.0864, 0.0283, 0.0839, 0.0275], atol=6e-5)
     np.testing.assert_allclose([a1, a2], [PARAMS.m1, PARAMS.m2], rtol=1e-3)  # neutrally buoyant
@@ -219,11 +156,11 @@ def test_vacuum_yaw_inertia_in_straight_pose():
                                        rel=1e-13)
 
 
-# -- kinematics, computed independently from interfaces.md ----------------------------------
+# -- kinematics, computed independently from docs/interfaces.md --------------------------
 
 def body_centres(p: PlantParameters, q: np.ndarray, qd: np.ndarray):
     """Positions, velocities (inertial) and yaw rates of the centres of vehicle, link 1 and
-    link 2, from the chain of interfaces.md, differentiated by hand."""
+    link 2, from the chain of docs/interfaces.md, differentiated by hand."""
     x, y, psi, q1, q2 = q
     w = (qd[2], qd[2] + qd[3], qd[2] + qd[3] + qd[4])
     c, s = math.cos(psi), math.sin(psi)
