@@ -2,7 +2,7 @@
 
 Structure checks of the fast path's M and C (symmetry, positive definiteness, Christoffel
 symbols from finite differences of M), analytic values, kinematics against the formulas of
-docs/interfaces.md, the integrator (textbook RK4 of derivatives()), and invariants of
+docs/interfaces.md, the integrator (classic RK4 of the one right-hand side), and invariants of
 simulated motion: energy, momentum, dissipation, drift with a current, the Munk moment, and
 convergence in the sub-step length. The matrix reference form and its identities:
 test_dynamics_reference.py.
@@ -17,7 +17,8 @@ from scipy.integrate import quad
 from auvmslib.dynamics import (AuvmsDynamics, cross_flow_drag, end_effector,
                                end_effector_jacobian, end_effector_jdot_qd)
 from auvmslib.parameters import PlantParameters
-from auvmslib.plant import QD, Q, AuvmsPlantModel, PlantSettings
+from auvmslib.plant import (QD, Q, SENSOR, AuvmsPlantModel, LagRk4, PlantSettings, classic_rk4,
+                            lag_rate)
 
 PARAMS = PlantParameters()
 N_RANDOM = 25
@@ -364,28 +365,56 @@ def test_end_effector_path_converges_in_substep_length(duration):
     assert np.linalg.norm(coarse - fine, axis=1).max() < 1e-6
 
 
-def plain_rk4_step(model: AuvmsPlantModel, h: float) -> np.ndarray:
-    """Textbook RK4 of derivatives() over one sub-step: what step() must compute."""
-    x, f = model.state, model.derivatives
-    k1 = f(x)
-    k2 = f(x + 0.5 * h * k1)
-    k3 = f(x + 0.5 * h * k2)
-    k4 = f(x + h * k3)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+# -- the integrator: classic RK4 of the one right-hand side -----------------------------------
+
+def test_classic_rk4_is_the_textbook_scheme():
+    """On x' = lambda x one step is the degree-4 Taylor polynomial of exp(lambda h); the stage
+    index reaches the rate at the nodes t, t + h/2, t + h/2, t + h."""
+    for z in (0.1, -0.5, 1.0, -2.0):
+        got = classic_rk4(lambda stage, x: [z * x[0]], [1.0], 1.0)[0]
+        assert got == pytest.approx(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24, rel=1e-15)
+    # x' = t^3 from 0 to 1 (Simpson's rule is exact for cubics): 1/4
+    nodes = (0.0, 0.5, 0.5, 1.0)
+    assert classic_rk4(lambda stage, x: [nodes[stage]**3], [0.0], 1.0) == [pytest.approx(0.25)]
+
+
+@pytest.mark.parametrize("time_constant", [0.1, 0.05, 0.01, 0.003, 0.0])
+def test_lag_rk4_is_classic_rk4_of_the_lag_law(time_constant):
+    """LagRk4's closed form (constant target; targets changing from stage to stage) equals
+    classic_rk4 of lag_rate with the real time constant, to rounding."""
+    rng = np.random.default_rng(30)
+    h = PARAMS.h_max
+    lag = LagRk4(time_constant, h)
+    state, target = rng.uniform(-10, 10, 6).tolist(), rng.uniform(-10, 10, 6).tolist()
+    stage_targets = rng.uniform(-10, 10, (4, 6)).tolist()
+    expected = classic_rk4(lambda stage, x: [lag_rate(c, v, time_constant)
+                                             for c, v in zip(target, x)], state, h)
+    np.testing.assert_allclose(lag.advance(state, target), expected, rtol=1e-14, atol=1e-14)
+    expected = classic_rk4(lambda stage, x: [lag_rate(c, v, time_constant)
+                                             for c, v in zip(stage_targets[stage], x)], state, h)
+    np.testing.assert_allclose(lag.advance_tracking(state, stage_targets), expected,
+                               rtol=1e-14, atol=1e-14)
+    if time_constant > 0:
+        assert np.abs(np.subtract(expected, state)).max() > 1e-3  # the lag moved
 
 
 @pytest.mark.parametrize("lags", [dict(), dict(T_thruster=0.0, T_motor=0.0, T_sensor=0.0)],
                          ids=["with lags", "without lags"])
-def test_step_is_textbook_rk4_of_the_derivatives(lags):
-    """step() arranges RK4 for speed (closed-form lag stages); it must equal RK4 on
-    derivatives() to rounding, lags and sensors included, from states off equilibrium."""
+def test_fast_substep_is_classic_rk4_of_derivatives(lags):
+    """step() arranges RK4 for speed (closed-form lag stages, unrolled mechanics); one fast
+    sub-step must equal classic_rk4 on derivatives() to rounding, lags and sensors included,
+    from states off equilibrium."""
     params = replace(PARAMS, **lags)
     model = AuvmsPlantModel(params, PlantSettings(current_x=0.2, current_y=0.1, u0=0.3,
                                                   r0=0.2, dq1_0=0.5, dist_X=3.0, dist_tau1=0.1))
     model.set_commands([20.0, -5.0, 8.0, 3.0], [2.0, -1.0])
     for _ in range(20):
-        expected = plain_rk4_step(model, params.h_max)
+        assert model._turn_substeps(model.state[QD], params.h_max) == 1  # one sub-step
+        expected = classic_rk4(lambda stage, x: model.derivatives(np.array(x)).tolist(),
+                               model.state.tolist(), params.h_max)
         model.step(params.h_max)
         np.testing.assert_allclose(model.state, expected, rtol=1e-13, atol=1e-14)
     if not lags:
         assert np.abs(model.state[10:16]).min() > 0.1  # the actuator lags really moved
+        sensed = model.state[SENSOR] - np.array(model.true_measured_values())
+        assert np.abs(sensed).max() > 1e-6  # the sensors lag behind the motion

@@ -137,42 +137,57 @@ def _saturated(values, limit: float, count: int) -> list[float]:
     return clipped
 
 
-def _lag(target, value, time_constant: float) -> np.ndarray:
-    """Derivative of a first-order lag towards `target` (zero if the lag is off)."""
-    value = np.asarray(value, float)
-    return (np.asarray(target, float) - value) / time_constant if time_constant > 0 \
-        else np.zeros_like(value)
+def lag_rate(target: float, value: float, time_constant: float) -> float:
+    """The law of every actuator and sensor lag: x' = (target - x) / T. T = 0 is no lag: the
+    output is the target itself and the unused state stays (x' = 0)."""
+    return (target - value) / time_constant if time_constant > 0 else 0.0
+
+
+def classic_rk4(rate, x: list, h: float) -> list:
+    """One classic (textbook) RK4 step h of x' = rate(stage, x), x a list of floats, stages
+    0..3 at t, t + h/2, t + h/2, t + h (rate(stage, .) holds what differs between stages)."""
+    slopes, stage_x = [], x
+    for stage, step in enumerate((0.5 * h, 0.5 * h, h, None)):
+        slopes.append(rate(stage, stage_x))
+        if step is not None:
+            stage_x = [a + step * k for a, k in zip(x, slopes[-1])]
+    sixth = h / 6.0
+    return [a + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4) for a, k1, k2, k3, k4 in zip(x, *slopes)]
+
+
+def _unit(k: int) -> list[float]:
+    return [1.0 if i == k else 0.0 for i in range(5)]
 
 
 class LagRk4:
-    """Classic RK4 over a sub-step h of first-order lags x' = (target - x) / T, in closed form.
+    """classic_rk4 over a sub-step h of the lag law x' = (target - x) / T (lag_rate), in closed
+    form.
 
-    The lags are linear, so each RK4 stage value is a weighted sum: with a = h / T, stage i of
-    a lag towards a constant target c is c - (c - x) gaps[i], and the new value is
-    c - (c - x) gap; a lag towards a target y_i that changes from stage to stage (a sensor
-    following the motion) ends at weights[0] x + sum_i weights[i] y_i. T = 0: no lag (the
-    state is unused and stays)."""
+    The law is linear and time-invariant: in time measured in units of T it reads
+    x' = target - x (lag_rate with T = 1) and the sub-step is a = h / T, so RK4 of it is a
+    weighted sum, found by running classic_rk4 once on the law:
+    - towards a constant target c, stage i is c - (c - x) gaps[i] and the new value is
+      c - (c - x) gap (the run from x = 1 towards 0, its stage values the gaps);
+    - towards a target y_i that changes from stage to stage (a sensor following the motion),
+      the new value is weights[0] x + sum_i weights[i] y_i (the run on the coefficients of
+      (x, y_1, y_2, y_3, y_4)).
+    T = 0: no lag (the state is unused and stays)."""
 
     def __init__(self, time_constant: float, h: float):
         self.active = time_constant > 0
         a = h / time_constant if self.active else 0.0
-        gaps = [1.0]
-        for weight in (0.5 * a, 0.5 * a, a):
-            gaps.append(1.0 - weight * gaps[-1])
-        self.gaps = tuple(gaps)
-        self.gap = 1.0 - a / 6.0 * (gaps[0] + 2.0 * gaps[1] + 2.0 * gaps[2] + gaps[3])
-        # The same recurrence on coefficients of (x, y_1, y_2, y_3, y_4).
-        def unit(k):
-            return [1.0 if i == k else 0.0 for i in range(5)]
-        x, stage, errors = unit(0), unit(0), []
-        for i, weight in enumerate((0.5 * a, 0.5 * a, a, None)):
-            error = [y - v for y, v in zip(unit(i + 1), stage)]
-            errors.append(error)
-            if weight is not None:
-                stage = [v + weight * e for v, e in zip(x, error)]
-        e1, e2, e3, e4 = errors
-        self.weights = tuple(v + a / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                             for v, k1, k2, k3, k4 in zip(x, e1, e2, e3, e4))
+        stage_values = []
+
+        def towards_zero(stage, value):
+            stage_values.append(value[0])
+            return [lag_rate(0.0, value[0], 1.0)]
+
+        def towards_stage_target(stage, coefficients):
+            return [lag_rate(y, v, 1.0) for y, v in zip(_unit(stage + 1), coefficients)]
+
+        self.gap = classic_rk4(towards_zero, [1.0], a)[0]
+        self.gaps = tuple(stage_values)
+        self.weights = tuple(classic_rk4(towards_stage_target, _unit(0), a))
 
     def advance(self, state: list, target) -> list:
         """The lag states after the sub-step towards a constant target."""
@@ -259,17 +274,20 @@ class AuvmsPlantModel:
         return thrust, torque
 
     def derivatives(self, state) -> np.ndarray:
-        """The right-hand side of the 26 state equations (step() integrates the same
-        equations, organized for speed)."""
+        """The right-hand side of the 26 state equations: the mechanics (_accelerations) with
+        the actuators' outputs, and the actuator and sensor lags (lag_rate). step() is
+        classic_rk4 of exactly this, arranged for speed (_rk4)."""
         p = self.params
-        q, qd = list(state[Q]), list(state[QD])
+        q, qd = [float(v) for v in state[Q]], [float(v) for v in state[QD]]
         thrust, torque = self._actuator_outputs(state)
+        targets = ((self.thrust_cmd, THRUST, p.T_thruster), (self.torque_cmd, TORQUE, p.T_motor),
+                   (measured_quantities(q, qd), SENSOR, p.T_sensor))
         dx = np.empty(STATE_SIZE)
         dx[Q] = qd
         dx[QD] = self._accelerations(q, qd, self.dynamics.body_wrench(thrust), torque)
-        dx[THRUST] = _lag(self.thrust_cmd, state[THRUST], p.T_thruster)
-        dx[TORQUE] = _lag(self.torque_cmd, state[TORQUE], p.T_motor)
-        dx[SENSOR] = _lag(measured_quantities(q, qd), state[SENSOR], p.T_sensor)
+        for target, lag_slice, time_constant in targets:
+            dx[lag_slice] = [lag_rate(y, float(v), time_constant)
+                             for y, v in zip(target, state[lag_slice])]
         return dx
 
     # -- integration -----------------------------------------------------------------------
@@ -304,13 +322,13 @@ class AuvmsPlantModel:
         self.time += step
 
     def _rk4(self, x: list, h: float, lags: tuple, command_wrench: tuple) -> list:
-        """One classic RK4 sub-step h of all 26 states (as a list of floats), with the
-        LagRk4 of thrusters, motors and sensors for h and the body wrench of the commands.
+        """classic_rk4 of derivatives() over one sub-step h of all 26 states (as a list of
+        floats), with the LagRk4 of thrusters, motors and sensors for h and the body wrench of
+        the commands; written out for speed.
 
-        The same arithmetic as RK4 on derivatives(), arranged for speed: the actuator and
-        sensor lags are linear, so their RK4 stages are weighted sums (LagRk4) of the lag
-        state, the command or the sensed quantities at the four stages; only the mechanics
-        needs the equations of motion at each stage."""
+        The actuator and sensor lags are linear, so their RK4 stages are weighted sums (LagRk4)
+        of the lag state, the command or the sensed quantities at the four stages; only the
+        mechanics needs the equations of motion (_accelerations) at each stage."""
         thrust, torque = self._actuator_outputs(x)
         thrust_lag, torque_lag, sensor_lag = lags
         # Actuator outputs at stage i: command - (command - output) * gaps[i]; linear in the
