@@ -1,9 +1,11 @@
 """Physics of the plant model library (auvmslib.dynamics, auvmslib.plant), without FMI.
 
-Structure checks of M and C (symmetry, positive definiteness, skew symmetry of Mdot - 2C,
-Christoffel symbols from finite differences of M), analytic values, kinematics against the
-formulas of interfaces.md, and invariants of simulated motion: energy, momentum, dissipation,
-drift with a current, the Munk moment, and convergence in the sub-step length.
+Structure checks of the fast path's M and C (symmetry, positive definiteness, Christoffel
+symbols from finite differences of M), analytic values, kinematics against the formulas of
+docs/interfaces.md, the integrator (classic RK4 of the one right-hand side), and invariants of
+simulated motion: energy, momentum, dissipation, drift with a current, the Munk moment, and
+convergence in the sub-step length. The matrix reference form and its identities:
+test_dynamics_reference.py.
 """
 import math
 from dataclasses import replace
@@ -15,7 +17,8 @@ from scipy.integrate import quad
 from auvmslib.dynamics import (AuvmsDynamics, cross_flow_drag, end_effector,
                                end_effector_jacobian, end_effector_jdot_qd)
 from auvmslib.parameters import PlantParameters
-from auvmslib.plant import QD, Q, AuvmsPlantModel, PlantSettings
+from auvmslib.plant import (QD, Q, SENSOR, AuvmsPlantModel, LagRk4, PlantSettings, classic_rk4,
+                            lag_rate)
 
 PARAMS = PlantParameters()
 N_RANDOM = 25
@@ -67,61 +70,6 @@ def test_mass_matrix_is_symmetric_positive_definite(dynamics):
         assert eigenvalues.min() > 1e-4 * eigenvalues.max(), (q, eigenvalues)
 
 
-def test_mdot_minus_two_c_is_skew_symmetric(dynamics):
-    for q, qd in random_states(2):
-        n = mass_derivative(dynamics, q, qd) - 2 * dynamics.coriolis_matrix(q, qd)
-        scale = np.abs(n).max()
-        assert scale > 1e-2  # the check is not vacuous
-        np.testing.assert_allclose(n + n.T, 0, atol=1e-10 * scale)
-
-
-def generic_damping(dyn: AuvmsDynamics, jac: np.ndarray, qd_r: np.ndarray) -> np.ndarray:
-    """D qd_r = sum_b J_b^T d_b from the matrix-form Jacobians: Fossen's vehicle damping and
-    each link's cross-flow drag at its centre."""
-    if not dyn.hydrodynamics:
-        return np.zeros(5)
-    p = dyn.params
-    nu = [jac[b] @ qd_r for b in range(3)]
-    vehicle = -np.array([(p.X_u + p.X_uu * abs(nu[0][0])) * nu[0][0],
-                         (p.Y_v + p.Y_vv * abs(nu[0][1])) * nu[0][1],
-                         (p.N_r + p.N_rr * abs(nu[0][2])) * nu[0][2]])
-    total = jac[0].T @ vehicle
-    for b, (length, cd, radius) in ((1, (p.l1, p.Cd1, p.r1)), (2, (p.l2, p.Cd2, p.r2))):
-        force, moment = cross_flow_drag(nu[b][1], nu[b][2], length / 2, p.rho * cd * radius)
-        total += jac[b].T @ np.array([0.0, force, moment])
-    return total
-
-
-def test_closed_forms_equal_generic_body_jacobians(dynamics):
-    """mass_matrix, bias_vector, damping_vector and kinetic_energy (scalar closed forms, what
-    the simulation uses) against body_jacobians and coriolis_matrix (matrix products)."""
-    current = np.array([0.2, -0.1])
-    for q, qd in random_states(3):
-        jac, _ = dynamics.body_jacobians(q, qd)
-        generic_mass = sum(jac[b].T @ np.diag(dynamics.m_total[b]) @ jac[b] for b in range(3))
-        np.testing.assert_allclose(dynamics.mass_matrix(q), generic_mass, rtol=1e-13, atol=1e-12)
-        c_qd = dynamics.coriolis_matrix(q, qd) @ qd
-        np.testing.assert_allclose(coriolis_vector(dynamics, q, qd), c_qd, rtol=1e-12,
-                                   atol=1e-12 * np.abs(c_qd).max())
-        damping = generic_damping(dynamics, jac, qd)
-        np.testing.assert_allclose(dynamics.damping_vector(q, qd), damping, rtol=1e-12,
-                                   atol=1e-12 * max(1.0, np.abs(damping).max()))
-        qd_r = qd - np.array([*current, 0, 0, 0]) if dynamics.hydrodynamics else qd
-        energy = 0.5 * sum(jac[b] @ qd @ np.diag(dynamics.m_rb[b]) @ jac[b] @ qd
-                           + jac[b] @ qd_r @ np.diag(dynamics.m_a[b]) @ jac[b] @ qd_r
-                           for b in range(3))
-        assert dynamics.kinetic_energy(q, qd, current) == pytest.approx(energy, rel=1e-13)
-
-
-def test_body_jacobian_derivative_equals_finite_differences(dynamics):
-    eps = 1e-6
-    for q, qd in random_states(4):
-        _, jac_dot = dynamics.body_jacobians(q, qd)
-        plus, _ = dynamics.body_jacobians(q + eps * qd)
-        minus, _ = dynamics.body_jacobians(q - eps * qd)
-        np.testing.assert_allclose(jac_dot, (plus - minus) / (2 * eps), rtol=0, atol=1e-8)
-
-
 def test_coriolis_equals_christoffel_symbols_of_mass_matrix(dynamics):
     """Kane's projection of the bodies' Kirchhoff equations must agree with Lagrange's
     equations for the kinetic energy qd^T M(q) qd / 2 (independent: uses M only)."""
@@ -130,16 +78,6 @@ def test_coriolis_equals_christoffel_symbols_of_mass_matrix(dynamics):
         assert np.abs(expected).max() > 1e-2
         np.testing.assert_allclose(coriolis_vector(dynamics, q, qd), expected, rtol=0,
                                    atol=1e-8 * np.abs(expected).max())
-
-
-def test_rigid_body_terms_do_not_depend_on_a_constant_velocity_offset():
-    """Why a constant irrotational current can enter through the relative velocity alone: the
-    rigid-body Coriolis terms are invariant under a constant translation velocity."""
-    vacuum = AuvmsDynamics(PARAMS, hydrodynamics=False)
-    offset = np.array([0.3, -0.7, 0.0, 0.0, 0.0])
-    for q, qd in random_states(6):
-        np.testing.assert_allclose(vacuum.bias_vector(q, qd + offset), vacuum.bias_vector(q, qd),
-                                   rtol=1e-12, atol=1e-12)
 
 
 def test_moving_with_the_current_feels_no_force():
@@ -159,13 +97,13 @@ def test_damping_is_dissipative():
 # -- M: analytic values ----------------------------------------------------------------------
 
 def link_properties(p: PlantParameters):
-    """Per link: rigid inertia, added mass, added inertia (parameters.md formulas, Ca = 1)."""
+    """Per link: rigid inertia, added mass, added inertia (docs/parameters.md formulas, Ca = 1)."""
     return [(m * (3 * r**2 + l**2) / 12, p.rho * math.pi * r**2 * l,
              p.rho * math.pi * r**2 * l**3 / 12)
             for m, l, r in ((p.m1, p.l1, p.r1), (p.m2, p.l2, p.r2))]
 
 
-def test_derived_link_properties_match_parameters_md():
+def test_derived_link_properties_match_the_parameter_table():
     (iz1, a1, ai1), (iz2, a2, ai2) = link_properties(PARAMS)
     np.testing.assert_allclose([iz1, iz2, ai1, ai2], [0.0864, 0.0283, 0.0839, 0.0275], atol=6e-5)
     np.testing.assert_allclose([a1, a2], [PARAMS.m1, PARAMS.m2], rtol=1e-3)  # neutrally buoyant
@@ -219,11 +157,11 @@ def test_vacuum_yaw_inertia_in_straight_pose():
                                        rel=1e-13)
 
 
-# -- kinematics, computed independently from interfaces.md ----------------------------------
+# -- kinematics, computed independently from docs/interfaces.md --------------------------
 
 def body_centres(p: PlantParameters, q: np.ndarray, qd: np.ndarray):
     """Positions, velocities (inertial) and yaw rates of the centres of vehicle, link 1 and
-    link 2, from the chain of interfaces.md, differentiated by hand."""
+    link 2, from the chain of docs/interfaces.md, differentiated by hand."""
     x, y, psi, q1, q2 = q
     w = (qd[2], qd[2] + qd[3], qd[2] + qd[3] + qd[4])
     c, s = math.cos(psi), math.sin(psi)
@@ -427,28 +365,56 @@ def test_end_effector_path_converges_in_substep_length(duration):
     assert np.linalg.norm(coarse - fine, axis=1).max() < 1e-6
 
 
-def plain_rk4_step(model: AuvmsPlantModel, h: float) -> np.ndarray:
-    """Textbook RK4 of derivatives() over one sub-step: what step() must compute."""
-    x, f = model.state, model.derivatives
-    k1 = f(x)
-    k2 = f(x + 0.5 * h * k1)
-    k3 = f(x + 0.5 * h * k2)
-    k4 = f(x + h * k3)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+# -- the integrator: classic RK4 of the one right-hand side -----------------------------------
+
+def test_classic_rk4_is_the_textbook_scheme():
+    """On x' = lambda x one step is the degree-4 Taylor polynomial of exp(lambda h); the stage
+    index reaches the rate at the nodes t, t + h/2, t + h/2, t + h."""
+    for z in (0.1, -0.5, 1.0, -2.0):
+        got = classic_rk4(lambda stage, x: [z * x[0]], [1.0], 1.0)[0]
+        assert got == pytest.approx(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24, rel=1e-15)
+    # x' = t^3 from 0 to 1 (Simpson's rule is exact for cubics): 1/4
+    nodes = (0.0, 0.5, 0.5, 1.0)
+    assert classic_rk4(lambda stage, x: [nodes[stage]**3], [0.0], 1.0) == [pytest.approx(0.25)]
+
+
+@pytest.mark.parametrize("time_constant", [0.1, 0.05, 0.01, 0.003, 0.0])
+def test_lag_rk4_is_classic_rk4_of_the_lag_law(time_constant):
+    """LagRk4's closed form (constant target; targets changing from stage to stage) equals
+    classic_rk4 of lag_rate with the real time constant, to rounding."""
+    rng = np.random.default_rng(30)
+    h = PARAMS.h_max
+    lag = LagRk4(time_constant, h)
+    state, target = rng.uniform(-10, 10, 6).tolist(), rng.uniform(-10, 10, 6).tolist()
+    stage_targets = rng.uniform(-10, 10, (4, 6)).tolist()
+    expected = classic_rk4(lambda stage, x: [lag_rate(c, v, time_constant)
+                                             for c, v in zip(target, x)], state, h)
+    np.testing.assert_allclose(lag.advance(state, target), expected, rtol=1e-14, atol=1e-14)
+    expected = classic_rk4(lambda stage, x: [lag_rate(c, v, time_constant)
+                                             for c, v in zip(stage_targets[stage], x)], state, h)
+    np.testing.assert_allclose(lag.advance_tracking(state, stage_targets), expected,
+                               rtol=1e-14, atol=1e-14)
+    if time_constant > 0:
+        assert np.abs(np.subtract(expected, state)).max() > 1e-3  # the lag moved
 
 
 @pytest.mark.parametrize("lags", [dict(), dict(T_thruster=0.0, T_motor=0.0, T_sensor=0.0)],
                          ids=["with lags", "without lags"])
-def test_step_is_textbook_rk4_of_the_derivatives(lags):
-    """step() arranges RK4 for speed (closed-form lag stages); it must equal RK4 on
-    derivatives() to rounding, lags and sensors included, from states off equilibrium."""
+def test_fast_substep_is_classic_rk4_of_derivatives(lags):
+    """step() arranges RK4 for speed (closed-form lag stages, unrolled mechanics); one fast
+    sub-step must equal classic_rk4 on derivatives() to rounding, lags and sensors included,
+    from states off equilibrium."""
     params = replace(PARAMS, **lags)
     model = AuvmsPlantModel(params, PlantSettings(current_x=0.2, current_y=0.1, u0=0.3,
                                                   r0=0.2, dq1_0=0.5, dist_X=3.0, dist_tau1=0.1))
     model.set_commands([20.0, -5.0, 8.0, 3.0], [2.0, -1.0])
     for _ in range(20):
-        expected = plain_rk4_step(model, params.h_max)
+        assert model._turn_substeps(model.state[QD], params.h_max) == 1  # one sub-step
+        expected = classic_rk4(lambda stage, x: model.derivatives(np.array(x)).tolist(),
+                               model.state.tolist(), params.h_max)
         model.step(params.h_max)
         np.testing.assert_allclose(model.state, expected, rtol=1e-13, atol=1e-14)
     if not lags:
         assert np.abs(model.state[10:16]).min() > 0.1  # the actuator lags really moved
+        sensed = model.state[SENSOR] - np.array(model.true_measured_values())
+        assert np.abs(sensed).max() > 1e-6  # the sensors lag behind the motion
