@@ -60,7 +60,9 @@ def test_serialized_state_size_and_round_trip_through_fmpy():
     content = json.loads(serialized)
     assert content["model"] == "AuvmsPlant" and content["values"]["noise_seed"] == 7
     assert len(content["internal"]["state"]) == 26  # q, qd, actuators, sensor filters
-    assert content["internal"]["noise_rng"]["bit_generator"] == "PCG64"
+    # the counter-based noise has no generator state: the held sample and its index
+    assert content["internal"]["noise_sample_index"] == 10
+    assert len(content["internal"]["noise_value"]) == 10
 
 
 def refused_state_message(fmu: RecordedFmu, state) -> str:

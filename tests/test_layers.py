@@ -17,7 +17,7 @@ LAYERS = {
     # The model library: plain Python, no FMI.
     "auvmslib": 0, "auvmslib.parameters": 0, "auvmslib.signals": 0, "auvmslib.fuzzy": 0,
     "auvmslib.spd5": 0, "auvmslib.noise": 0,
-    "auvmslib.dynamics": 1, "auvmslib.trajectory": 1,
+    "auvmslib.dynamics": 1, "auvmslib.dynamics_reference": 1, "auvmslib.trajectory": 1,
     "auvmslib.plant": 2, "auvmslib.control": 2,
     "auvmslib.controllers": 3,
     "auvmslib.interface": 4, "auvmslib.closed_loop": 4,

@@ -58,26 +58,8 @@ def assert_same(c_values, py_values, what: str = "") -> None:
                         f"relative)" if b else f"{what}[{i}]: C {a!r} != Python {b!r}")
 
 
-class CounterNormals:
-    """In place of numpy's generator in plant.SensorNoise: SensorNoise draws samples 0, 1,
-    2, ... in order, and gets sample k of auvmslib.noise at its k-th draw."""
-
-    def __init__(self, seed: int):
-        self.key, self.index = noise.stream_key(seed), 0
-
-    def standard_normal(self, size: int) -> np.ndarray:
-        values = noise.sample(self.key, self.index, size)
-        self.index += 1
-        return np.array(values)
-
-
 def python_plant(params=PARAMS, settings=PlantSettings()) -> AuvmsPlantModel:
-    """The Python plant with the counter-based noise of settings.noise_seed (numpy's
-    generator, which it replaces, refuses negative seeds)."""
-    plant = AuvmsPlantModel(params, replace(settings, noise_seed=0))
-    plant.settings = settings
-    plant.noise.rng = CounterNormals(settings.noise_seed)
-    return plant
+    return AuvmsPlantModel(params, settings)
 
 
 def random_parameters(rng: random.Random) -> PlantParameters:
@@ -547,15 +529,13 @@ def test_noise_generator_equals_python_on_a_million_draws(native):
 # -- closed loops ----------------------------------------------------------------------------
 def scenario_objects(law: str, scenario: str):
     """(plant, trajectory, controller) of the SSP system's parameter set, as the benchmark's
-    in-process loop builds them, the plant's noise from auvmslib.noise."""
+    in-process loop builds them."""
     from orchestration.in_process import closed_loop_objects
     from orchestration.paths import ssp_path
     from orchestration.ssp.reader import SspSystem
     with SspSystem(ssp_path(law)) as system:
         values = system.parameter_values(scenario)
-    plant, trajectory, controller = closed_loop_objects(law, values)
-    plant.noise.rng = CounterNormals(plant.settings.noise_seed)
-    return plant, trajectory, controller
+    return closed_loop_objects(law, values)
 
 
 @pytest.mark.parametrize("scenario", ["paper", "nominal"])

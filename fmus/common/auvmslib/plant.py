@@ -5,9 +5,10 @@ states (10) of the measured quantities (x, y, psi, u, v, r, q1, q2, dq1, dq2). O
 RK4 integrates all of them together, with sub-steps no longer than h_max and short enough that
 no body turns more than max_turn_per_substep in one sub-step; so any communication step a
 master chooses is integrated alike. Actuator commands are held over a step; each actuator
-is a first-order lag towards its saturated command. Sensor noise is drawn once per sensor
-sample (at t = k sensor_period) from a generator seeded by noise_seed and held until the next
-sample, so the noise sequence does not depend on the communication step.
+is a first-order lag towards its saturated command. Sensor noise is sample k of the
+counter-based generator of auvmslib.noise (docs/noise.md) seeded by noise_seed, drawn at
+t = k sensor_period and held until the next sample: a pure function of the seed and the
+sample index, so it does not depend on the communication step and needs no saved state.
 """
 from __future__ import annotations
 
@@ -17,13 +18,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import noise
 from .dynamics import N_THRUSTERS, AuvmsDynamics, end_effector_kinematics
 from .parameters import NONNEGATIVE, PlantParameters, param_field, validate_fields, \
     validate_parameters
+from .signals import MEASURED_QUANTITIES, THRUSTS, TORQUES, names
 
 N_JOINTS = 2
-MEASURED = ("x", "y", "psi", "u", "v", "r", "q1", "q2", "dq1", "dq2")
-N_MEASURED = len(MEASURED)
+N_MEASURED = len(MEASURED_QUANTITIES)
 
 # Layout of the integrated state vector.
 Q = slice(0, 5)
@@ -33,8 +35,8 @@ TORQUE = slice(14, 16)
 SENSOR = slice(16, 26)
 STATE_SIZE = 26
 STATE_NAMES = (("x", "y", "psi", "q1", "q2", "xdot", "ydot", "r", "dq1", "dq2")
-               + tuple(f"thrust_{i}" for i in range(1, 5)) + ("tau_1", "tau_2")
-               + tuple(f"sensor_{name}" for name in MEASURED))
+               + names(THRUSTS) + names(TORQUES)
+               + tuple(f"sensor_{name}" for name in MEASURED_QUANTITIES))
 
 
 class SimulationError(RuntimeError):
@@ -89,36 +91,37 @@ class PlantSettings:
                                         self.dist_tau2))
 
     @property
-    def noise_mean(self) -> np.ndarray:
-        return np.array([self.noise_pos_mean, self.noise_pos_mean] + [0.0] * 8)
+    def noise_mean(self) -> tuple[float, ...]:
+        return (float(self.noise_pos_mean),) * 2 + (0.0,) * 8
 
     @property
-    def noise_std(self) -> np.ndarray:
-        return np.array([self.noise_pos_std, self.noise_pos_std, self.noise_ang_std,
-                         self.noise_vel_std, self.noise_vel_std, self.noise_rate_std,
-                         self.noise_joint_std, self.noise_joint_std,
-                         self.noise_joint_rate_std, self.noise_joint_rate_std])
+    def noise_std(self) -> tuple[float, ...]:
+        return tuple(float(v) for v in (
+            self.noise_pos_std, self.noise_pos_std, self.noise_ang_std, self.noise_vel_std,
+            self.noise_vel_std, self.noise_rate_std, self.noise_joint_std, self.noise_joint_std,
+            self.noise_joint_rate_std, self.noise_joint_rate_std))
 
 
 class SensorNoise:
-    """Gaussian noise, one draw of all channels per sensor sample, held between samples."""
+    """Gaussian noise, one draw of all channels per sensor sample, held between samples:
+    the value of sample k is mean + std * (sample k of auvmslib.noise for the seed)."""
 
-    def __init__(self, seed: int, period: float, mean: np.ndarray, std: np.ndarray,
-                 enabled: bool):
+    def __init__(self, seed: int, period: float, mean: tuple, std: tuple, enabled: bool):
         self.period, self.mean, self.std, self.enabled = period, mean, std, enabled
-        self.rng = np.random.Generator(np.random.PCG64(seed))
+        self.key = noise.stream_key(seed)
         self.sample_index = -1
         self.value = (0.0,) * N_MEASURED  # Python floats: added to the sensed values
 
     def at(self, t: float) -> tuple:
-        """The noise held at time t: that of sample floor(t / period)."""
+        """The noise held at time t: that of sample floor(t / period). The held sample only
+        moves forward (a time before it keeps it)."""
         if not self.enabled:
             return self.value
         index = math.floor(t / self.period + 1e-9)
-        while self.sample_index < index:
-            self.value = tuple((self.mean + self.std
-                                * self.rng.standard_normal(N_MEASURED)).tolist())
-            self.sample_index += 1
+        if index > self.sample_index:
+            normals = noise.sample(self.key, index, N_MEASURED)
+            self.value = tuple([m + s * n for m, s, n in zip(self.mean, self.std, normals)])
+            self.sample_index = index
         return self.value
 
 
@@ -409,7 +412,6 @@ class AuvmsPlantModel:
         with the same parameters continues bit-identically from here."""
         return {"time": self.time, "state": list(self._x),
                 "thrust_cmd": list(self.thrust_cmd), "torque_cmd": list(self.torque_cmd),
-                "noise_rng": self.noise.rng.bit_generator.state,
                 "noise_sample_index": self.noise.sample_index,
                 "noise_value": list(self.noise.value)}
 
@@ -422,11 +424,9 @@ class AuvmsPlantModel:
             if arrays[name].shape != (size,):
                 raise ValueError(f"plant snapshot: {name} must have {size} values, "
                                  f"not shape {arrays[name].shape}")
-        rng = np.random.Generator(np.random.PCG64())
-        rng.bit_generator.state = snapshot["noise_rng"]
         self.time = float(snapshot["time"])
         self.state = arrays["state"]
         self.thrust_cmd = arrays["thrust_cmd"].tolist()
         self.torque_cmd = arrays["torque_cmd"].tolist()
-        self.noise.rng, self.noise.value = rng, tuple(arrays["noise_value"].tolist())
+        self.noise.value = tuple(arrays["noise_value"].tolist())
         self.noise.sample_index = int(snapshot["noise_sample_index"])
