@@ -13,6 +13,8 @@ LIBRARY_DIR = PROJECT_ROOT / "fmus" / "common"
 LIBRARY_PACKAGES = ("auvmslib", "auvmsfmi")
 BUILD_DIR = PROJECT_ROOT / "build"
 FMU_DIR = BUILD_DIR / "fmus"
+# The native (Python-free) FMUs, <ModelName>.fmu, when they are built.
+NATIVE_FMU_DIR = FMU_DIR / "native"
 NATIVE_DIR = BUILD_DIR / "native"
 SSP_DIR = BUILD_DIR / "ssp"
 PARAMETER_SET_DIR = PROJECT_ROOT / "ssp" / "parameter_sets"
@@ -27,6 +29,13 @@ def fmu_path(model_name: str) -> Path:
     return FMU_DIR / f"{model_name}.fmu"
 
 
-def ssp_path(controller: str) -> Path:
-    """build/ssp/auvms_<controller>.ssp, the system with that controller of the registry."""
-    return SSP_DIR / f"auvms_{controller}.ssp"
+def system_name(controller: str, variant: str | None = None) -> str:
+    """auvms_<controller>, or auvms_<controller>_<variant> for a variant of the FMUs (such as
+    'native'): the name of the system with that controller of the registry and of its archive."""
+    return f"auvms_{controller}" + (f"_{variant}" if variant else "")
+
+
+def ssp_path(controller: str, variant: str | None = None) -> Path:
+    """build/ssp/<system_name>.ssp, the system with that controller of the registry (on the
+    pythonfmu FMUs, or on the FMUs of `variant`)."""
+    return SSP_DIR / f"{system_name(controller, variant)}.ssp"

@@ -24,6 +24,7 @@ from orchestration.paths import ssp_path
 from orchestration.regression import (SENSITIVITY_PERTURBATION, compare_to_reference,
                                       format_differences, rounding_sensitivity, write_reference)
 from orchestration.report import write_report
+from orchestration.ssp.format import ssd_for_parameter_set
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
 from orchestration.ssp.results import write_csv
@@ -43,8 +44,10 @@ def named_systems(controllers=None, ssp_files=None) -> dict[str, Path]:
 
 def simulate_system(ssp: Path, scenario: str, parameters: dict, stop_time=None, step=None,
                     progress: bool = False) -> np.ndarray:
-    """One run of the system in `ssp` with parameter set `scenario` and the overrides."""
-    with SspSystem(ssp) as system:
+    """One run of the system in `ssp` with parameter set `scenario` and the overrides, from
+    the archive's <scenario>.ssd if it has one (ours do: their SystemStructure.ssd binds only
+    the paper set)."""
+    with SspSystem(ssp, ssd_for_parameter_set(ssp, scenario)) as system:
         return simulate(system, parameter_set=scenario, parameters=parameters,
                         stop_time=stop_time, step_size=step, progress=progress)
 

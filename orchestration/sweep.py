@@ -35,6 +35,7 @@ from auvmslib.interface import CONTROLLERS, PLANT_COMPONENT
 from orchestration.errors import SspError, UsageError
 from orchestration.metrics import METRIC_COLUMNS, PAPER_SAMPLING
 from orchestration.paths import SWEEPS_DIR, ssp_path
+from orchestration.ssp.format import ssd_for_parameter_set
 from orchestration.ssp.reader import SspSystem
 
 SEED_PATH = f"{PLANT_COMPONENT}.noise_seed"
@@ -414,7 +415,7 @@ def expand(study: Study) -> list[RunSpec]:
     specs = []
     points = study.points()
     for system_name, path in study.systems.items():
-        with SspSystem(path) as system:
+        with SspSystem(path, ssd_for_parameter_set(path, study.scenario)) as system:
             digest = ssp_digest(path)
             system.parameter_values(study.scenario)     # SspError for an unknown set
             stop = system.stop_time if study.stop_time is None else study.stop_time

@@ -43,6 +43,7 @@ from orchestration.atomic import write_text_atomic
 from orchestration.errors import UsageError
 from orchestration.metrics import METRIC_COLUMNS, controller_metrics, metric_values
 from orchestration.paths import PROJECT_ROOT
+from orchestration.ssp.format import ssd_for_parameter_set
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
 
@@ -53,20 +54,23 @@ TTY_PROGRESS_INTERVAL_S = 0.25
 
 
 # -- one run ---------------------------------------------------------------------------------
-_systems = threading.local()    # per thread (Dask threads share a process): path -> SspSystem
+# per thread (Dask threads share a process): (path, .ssd) -> (archive mtime, SspSystem)
+_systems = threading.local()
 
 
-def _system(path: str) -> SspSystem:
+def _system(path: str, scenario: str) -> SspSystem:
+    """The system of `path` for `scenario` (its <scenario>.ssd if it has one)."""
     cache = getattr(_systems, "open", None)
     if cache is None:
         cache = _systems.open = {}
     stamp = os.stat(path).st_mtime_ns if os.path.isfile(path) else None
-    cached = cache.get(path)
+    key = (path, ssd_for_parameter_set(path, scenario))
+    cached = cache.get(key)
     if cached is None or cached[0] != stamp:
         if cached is not None:
             cached[1].close()
-        cache[path] = (stamp, SspSystem(path))
-    return cache[path][1]
+        cache[key] = (stamp, SspSystem(*key))
+    return cache[key][1]
 
 
 def _one_line(error: BaseException) -> str:
@@ -86,7 +90,8 @@ def execute_run(spec: dict) -> dict:
     "finished_utc", "metrics": {name: value}}."""
     started = time.perf_counter()
     try:
-        result = simulate(_system(spec["ssp"]), parameter_set=spec["scenario"],
+        system = _system(spec["ssp"], spec["scenario"])
+        result = simulate(system, parameter_set=spec["scenario"],
                           parameters=dict(spec["overrides"]), stop_time=spec["stop_time"],
                           step_size=spec["step"], progress=False)
         values = metric_values(controller_metrics(result))

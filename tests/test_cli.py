@@ -108,13 +108,13 @@ def test_bad_requests_stop_with_one_line_and_exit_code_2(tmp_path, args, fragmen
 
 
 def _edited_copy(tmp_path, edit) -> Path:
-    """A copy of the RSIFLC system whose SystemStructure.ssd went through `edit`."""
+    """A copy of the RSIFLC system whose system descriptions (.ssd) went through `edit`."""
     source = ssp_path("rsiflc")
     target = tmp_path / "edited.ssp"
     with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
         for item in zin.infolist():
             data = zin.read(item.filename)
-            if item.filename == "SystemStructure.ssd":
+            if item.filename.endswith(".ssd"):
                 data = edit(data.decode()).encode()
             zout.writestr(item, data)
     return target

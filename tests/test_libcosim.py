@@ -1,7 +1,10 @@
 """The same .ssp archives run in libcosim (libcosimpy) and in our master give the same results.
 
-Stated tolerance: the end-effector and vehicle positions after 20 s of the paper scenario
-agree within 1e-6 m (and angles within 1e-6 rad). The two engines exchange the same values at
+libcosimpy applies the parameter sets a system description binds first, so a set is chosen by
+.ssd: SystemStructure.ssd binds the paper set, <set>.ssd each set alone.
+
+Stated tolerance: the end-effector and vehicle positions after 20 s agree within 1e-6 m (and
+angles within 1e-6 rad). The two engines exchange the same values at
 the same communication points, but the plant's numpy arithmetic is not reproducible to the
 last bit across the two hosts (1-ulp differences seen after a few steps), and a closed loop
 amplifies them slightly; positions are compared, not every last digit.
@@ -13,6 +16,7 @@ import zipfile
 
 import pytest
 
+from auvmslib.interface import DEFAULT_PARAMETER_SET, PARAMETER_SETS
 from orchestration.paths import ssp_path
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
@@ -30,8 +34,8 @@ from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 log_output_level(CosimLogLevel.ERROR)
-folder, steps = sys.argv[1], int(sys.argv[2])
-execution = CosimExecution.from_ssp_file(f"{folder}/paper.ssd")
+folder, ssd, steps = sys.argv[1], sys.argv[2], int(sys.argv[3])
+execution = CosimExecution.from_ssp_file(f"{folder}/{ssd}")
 observer = CosimObserver.create_last_value()
 execution.add_observer(observer)
 execution.step(steps)
@@ -44,19 +48,22 @@ print(json.dumps(values), flush=True)
 """
 
 
+@pytest.mark.parametrize("ssd, parameter_set", [
+    ("SystemStructure.ssd", DEFAULT_PARAMETER_SET),
+    *((f"{name}.ssd", name) for name in PARAMETER_SETS)])
 @pytest.mark.parametrize("controller", ["rsiflc", "cflc", "smc", "pid"])
-def test_libcosim_and_our_master_agree_on_a_20_s_paper_run(tmp_path, controller):
+def test_libcosim_and_our_master_agree_on_a_20_s_run(tmp_path, controller, ssd, parameter_set):
     folder = tmp_path / controller
     with zipfile.ZipFile(ssp_path(controller)) as archive:
         archive.extractall(folder)
     # libcosim in a child process: two FMU hosts in one process share pythonfmu's interpreter.
-    run = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(folder), str(STEPS)],
+    run = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(folder), ssd, str(STEPS)],
                          capture_output=True, text=True, timeout=300)
     lines = [line for line in run.stdout.splitlines() if line.startswith("{")]
     assert lines, f"libcosim printed no values (exit {run.returncode}): {run.stderr[-2000:]}"
     theirs = json.loads(lines[-1])
-    with SspSystem(folder) as system:
-        ours = simulate(system, parameter_set="paper", stop_time=STOP_TIME,
-                        progress=False)[-1]
+    with SspSystem(folder, ssd) as system:
+        assert system.parameter_set_names == [parameter_set]
+        ours = simulate(system, stop_time=STOP_TIME, progress=False)[-1]
     for name in COMPARED:
         assert abs(ours[name] - theirs[name]) < TOLERANCE, (name, ours[name], theirs[name])

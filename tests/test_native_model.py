@@ -532,8 +532,9 @@ def scenario_objects(law: str, scenario: str):
     in-process loop builds them."""
     from orchestration.in_process import closed_loop_objects
     from orchestration.paths import ssp_path
+    from orchestration.ssp.format import ssd_for_parameter_set
     from orchestration.ssp.reader import SspSystem
-    with SspSystem(ssp_path(law)) as system:
+    with SspSystem(ssp_path(law), ssd_for_parameter_set(ssp_path(law), scenario)) as system:
         values = system.parameter_values(scenario)
     return closed_loop_objects(law, values)
 

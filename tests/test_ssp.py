@@ -32,7 +32,7 @@ from orchestration import build
 from orchestration.errors import SspBuildError, SspError, SspSimulationError, SspUnsupported
 from orchestration.paths import PARAMETER_SET_DIR
 from orchestration.ssp import builder
-from orchestration.ssp.format import NS, validate_against_schema
+from orchestration.ssp.format import NS, ssd_for_parameter_set, validate_against_schema
 from orchestration.ssp.master import simulate, simulate_ssp
 from orchestration.ssp.reader import SspSystem
 from orchestration.ssp.results import write_csv
@@ -127,11 +127,38 @@ def stub_ssp(stub_fmus, tmp_path_factory) -> Path:
     return builder.write_ssp(target, "auvms_stub", "stand-in system", stub_fmus)
 
 
+def _bind_both_sets(ssd: str) -> str:
+    """SystemStructure.ssd text whose components bind their nominal set before their paper
+    set: the layout of an archive whose host chooses the set by name (the builder binds one
+    set per .ssd)."""
+    def both(match):
+        indent, paper = match.group(1), match.group(2)
+        nominal = paper.replace(".paper.ssv", ".nominal.ssv").replace("'paper'", "'nominal'")
+        return f"{indent}{nominal}{indent}{paper}"
+    text, count = re.subn(r'(\n *)(<ssd:ParameterBinding source="resources/\w+\.paper\.ssv" '
+                          r'description="parameter set \'paper\'"/>)', both, ssd)
+    assert count == 2, ssd
+    return text
+
+
+@pytest.fixture(scope="session")
+def two_set_ssp(stub_ssp, tmp_path_factory) -> Path:
+    """The stand-in archive with _bind_both_sets applied to its SystemStructure.ssd."""
+    target = tmp_path_factory.mktemp("two_set_ssp") / "auvms_stub.ssp"
+    with zipfile.ZipFile(stub_ssp) as source, zipfile.ZipFile(target, "w") as copy:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "SystemStructure.ssd":
+                data = _bind_both_sets(data.decode()).encode()
+            copy.writestr(item, data)
+    return target
+
+
 @pytest.fixture
-def unpacked(stub_ssp, tmp_path) -> Path:
-    """An unpacked copy of the stand-in archive, for tests that edit its files."""
+def unpacked(two_set_ssp, tmp_path) -> Path:
+    """An unpacked copy of the two-set stand-in archive, for tests that edit its files."""
     folder = tmp_path / "unpacked"
-    with zipfile.ZipFile(stub_ssp) as archive:
+    with zipfile.ZipFile(two_set_ssp) as archive:
         archive.extractall(folder)
     return folder
 
@@ -154,7 +181,7 @@ def test_every_ssd_and_ssv_validates_and_the_archive_holds_what_it_references(st
         names = set(archive.namelist())
         ssds = _archive_xml(archive, ".ssd")
         ssvs = _archive_xml(archive, ".ssv")
-    assert sorted(n for n, _ in ssds) == ["SystemStructure.ssd", "nominal.ssd", "paper.ssd"]
+    assert [n for n, _ in ssds] == ["SystemStructure.ssd", "nominal.ssd", "paper.ssd"]
     assert sorted(n for n, _ in ssvs) == ["resources/controller.nominal.ssv",
                                           "resources/controller.paper.ssv",
                                           "resources/plant.nominal.ssv",
@@ -174,8 +201,9 @@ def test_every_ssd_and_ssv_validates_and_the_archive_holds_what_it_references(st
 def test_the_ssd_has_the_contract_connections_units_and_libcosim_step_annotation(stub_ssp):
     with zipfile.ZipFile(stub_ssp) as archive:
         root = etree.fromstring(archive.read("SystemStructure.ssd"))
-    # libcosim reads the file with literal prefixes (boost property_tree, no namespaces).
-    assert root.nsmap == {p: NS[p] for p in ("ssd", "ssc", "ssv", "osp")}
+    # libcosim reads the file with literal prefixes (boost property_tree, no namespaces), and
+    # OMSimulator its own annotation's.
+    assert root.nsmap == {p: NS[p] for p in ("ssd", "ssc", "ssv", "osp", "oms")}
     connections = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
                     c.get("endConnector")) for c in root.iterfind(".//ssd:Connection", NS)}
     assert connections == set(CONNECTIONS) and len(connections) == 22
@@ -196,7 +224,41 @@ def test_the_ssd_has_the_contract_connections_units_and_libcosim_step_annotation
     used = {c.find("*").get("unit") for c in root.iterfind(".//ssd:Connector", NS)} - {None}
     assert used == set(units)
     bindings = [b.get("source") for b in plant.iterfind(".//ssd:ParameterBinding", NS)]
-    assert bindings == ["resources/plant.nominal.ssv", "resources/plant.paper.ssv"]
+    assert bindings == ["resources/plant.paper.ssv"]
+
+
+@pytest.mark.parametrize("ssd, name, parameter_set", [
+    ("SystemStructure.ssd", "auvms_stub", "paper"),
+    ("paper.ssd", "auvms_stub_paper", "paper"),
+    ("nominal.ssd", "auvms_stub_nominal", "nominal")])
+def test_each_ssd_binds_one_set_with_what_every_engine_needs(stub_ssp, ssd, name,
+                                                             parameter_set):
+    """One set per description, distinct description names (OMSimulator's Python API keys its
+    variants by them), explicit component types (it drops components without), OMSimulator's
+    system annotation as the system's first annotation (the only one it reads), libcosim's
+    step in DefaultExperiment, nothing on the components (OMSimulator refuses that)."""
+    with zipfile.ZipFile(stub_ssp) as archive:
+        root = etree.fromstring(archive.read(ssd))
+    assert root.get("name") == name
+    system = root.find("ssd:System", NS)
+    assert system.get("name") == "auvms_stub"
+    components = system.findall("ssd:Elements/ssd:Component", NS)
+    assert [c.get("type") for c in components] == ["application/x-fmu-sharedlibrary"] * 3
+    assert [b.get("source") for b in system.iterfind(".//ssd:ParameterBinding", NS)] == \
+        [f"resources/controller.{parameter_set}.ssv", f"resources/plant.{parameter_set}.ssv"]
+    assert all(c.find("ssd:Annotations", NS) is None for c in components)
+    assert [etree.QName(e).localname for e in system] == ["Elements", "Connections",
+                                                          "Annotations"]
+    first = system.find("ssd:Annotations", NS)[0]
+    assert first.get("type") == "org.openmodelica"
+    master = first.find("oms:Annotations/oms:SimulationInformation/oms:FixedStepMaster", NS)
+    assert master.attrib == {"description": "oms-ma", "stepSize": "0.01",
+                             "relativeTolerance": "1e-06"}
+    assert root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation/osp:Algorithm/"
+                     "osp:FixedStepAlgorithm", NS).get("baseStepSize") == "0.01"
+    with SspSystem(stub_ssp, ssd) as system_read:      # the SSP 1.0 schema accepts it all
+        assert system_read.parameter_set_names == [parameter_set]
+        assert system_read.step_size == 0.01
 
 
 def _parameter_set(name: str) -> dict[str, object]:
@@ -248,6 +310,75 @@ def test_a_parameter_set_naming_an_unknown_parameter_is_refused_at_build(stub_fm
         builder.write_ssp(tmp_path / "x.ssp", "auvms_stub", "x", stub_fmus, sets)
 
 
+def test_the_native_fmus_are_a_variant_with_archives_of_their_own():
+    assert builder.NATIVE.fmu_dir == PROJECT_ROOT / "build" / "fmus" / "native"
+    assert builder.NATIVE.system_name("pid") == "auvms_pid_native"
+    assert builder.NATIVE.fmus("pid")["controller"].name == "PidController.fmu"
+    assert builder.PYTHONFMU.system_name("pid") == "auvms_pid"
+    assert builder.build_ssps.__defaults__[-1] == (builder.PYTHONFMU, builder.NATIVE)
+
+
+def _copy_fmus(models, directory: Path) -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    for model in models:
+        shutil.copy(builder.PYTHONFMU.fmu_dir / f"{model}.fmu", directory)
+    return directory
+
+
+def test_a_variant_of_the_fmus_gets_archives_built_and_rebuilt_when_stale(tmp_path, capsys):
+    """build_ssps builds the first variant's archives and those of every further variant
+    whose FMUs of a system are built (the native FMUs, once they exist). Here: copies of the
+    pythonfmu FMUs, all of them ('copy') and those of the RSIFLC system only ('part')."""
+    every = {c.model.name for law in CONTROLLERS for c in system_components(law)}
+    copy = builder.FmuVariant("copy", _copy_fmus(every, tmp_path / "copy"))
+    rsiflc = {c.model.name for c in system_components("rsiflc")}
+    part = builder.FmuVariant("part", _copy_fmus(rsiflc, tmp_path / "part"))
+    empty = builder.FmuVariant("none", tmp_path / "none")
+    ssp_dir = tmp_path / "ssp"
+    built = builder.build_ssps(directory=ssp_dir, variants=(copy, part, empty))
+    assert [p.name for p in built] == [*(f"auvms_{c}_copy.ssp" for c in CONTROLLERS),
+                                       "auvms_rsiflc_part.ssp"]
+    log = capsys.readouterr().err
+    assert "[build] auvms_rsiflc_part.ssp" in log
+    assert f"[build] auvms_cflc_part.ssp skipped: CflcController.fmu not built in " \
+           f"{part.fmu_dir}" in log and "none" not in log    # a variant not built is quiet
+    with zipfile.ZipFile(ssp_dir / "auvms_rsiflc_part.ssp") as archive:
+        names = {n: etree.fromstring(archive.read(n)).get("name")
+                 for n in ("SystemStructure.ssd", "paper.ssd", "nominal.ssd")}
+        fmu = archive.read("resources/RsiflcController.fmu")
+    assert names == {"SystemStructure.ssd": "auvms_rsiflc_part",
+                     "paper.ssd": "auvms_rsiflc_part_paper",
+                     "nominal.ssd": "auvms_rsiflc_part_nominal"}
+    assert fmu == (part.fmu_dir / "RsiflcController.fmu").read_bytes()
+    # up to date: nothing is written again
+    stamps = {p: p.stat().st_mtime_ns for p in ssp_dir.iterdir()}
+    builder.build_ssps(directory=ssp_dir, variants=(copy, part, empty))
+    assert [line for line in capsys.readouterr().err.splitlines() if "skipped" not in line] == []
+    assert {p: p.stat().st_mtime_ns for p in ssp_dir.iterdir()} == stamps
+    # a changed FMU: its variant's archive of that system only
+    changed = part.fmu_dir / "RsiflcController.fmu"
+    with zipfile.ZipFile(changed, "a") as fmu_file:
+        fmu_file.writestr("documentation/changed.txt", "a changed FMU")
+    builder.build_ssps(directory=ssp_dir, variants=(copy, part, empty), quiet=True)
+    assert [p.name for p in ssp_dir.glob("*.ssp") if p.stat().st_mtime_ns != stamps[p]] == \
+        ["auvms_rsiflc_part.ssp"]
+    with pytest.raises(SspBuildError, match=r"auvms_pid_part.ssp needs FMUs that are not "
+                                            r"built: .*part/PidController.fmu"):
+        builder.build_ssp("pid", part, ssp_dir)
+
+
+def test_an_archive_of_a_variant_runs_like_the_original(tmp_path):
+    copy = builder.FmuVariant("copy", _copy_fmus(
+        {c.model.name for c in system_components("pid")}, tmp_path / "copy"))
+    archive = builder.build_ssp("pid", copy, tmp_path, quiet=True)
+    results = []
+    for path in (archive, builder.build_ssp("pid", builder.PYTHONFMU, tmp_path, quiet=True)):
+        with SspSystem(path, "nominal.ssd") as system:
+            results.append(simulate(system, stop_time=0.5, progress=False))
+    assert results[0].dtype == results[1].dtype
+    assert all(np.array_equal(results[0][n], results[1][n]) for n in results[0].dtype.names)
+
+
 @pytest.mark.parametrize("controller", sorted(CONTROLLERS))
 def test_the_real_archives_validate(controller, tmp_path):
     for component in system_components(controller):
@@ -255,9 +386,11 @@ def test_the_real_archives_validate(controller, tmp_path):
             build.build_fmu(component.model.name)
     target = builder.write_ssp(tmp_path / f"auvms_{controller}.ssp", f"auvms_{controller}", "x",
                                builder.system_fmus(controller))
-    with SspSystem(target) as system:
-        assert system.parameter_set_names == ["nominal", "paper"]
-        assert system.step_size == 0.01 and system.stop_time == 180.0
+    for ssd, sets in (("SystemStructure.ssd", ["paper"]), ("paper.ssd", ["paper"]),
+                      ("nominal.ssd", ["nominal"])):
+        with SspSystem(target, ssd) as system:
+            assert system.parameter_set_names == sets
+            assert system.step_size == 0.01 and system.stop_time == 180.0
 
 
 # -- the master ---------------------------------------------------------------------------------
@@ -327,8 +460,8 @@ def test_master_equals_a_hand_written_loop_bit_for_bit(stub_ssp, stub_fmus):
     assert np.ptp(result["plant.x_m"]) > 1e-3   # the loop does move the vehicle
 
 
-def test_parameter_sets_are_chosen_by_name_like_libcosim(stub_ssp):
-    with SspSystem(stub_ssp) as system:
+def test_parameter_sets_are_chosen_by_name_like_libcosim(two_set_ssp):
+    with SspSystem(two_set_ssp) as system:
         assert system.parameter_set_names == ["nominal", "paper"]
         assert system.parameter_values()["plant.current_x"] == 0.0          # first binding
         paper = system.parameter_values("paper")
@@ -337,9 +470,24 @@ def test_parameter_sets_are_chosen_by_name_like_libcosim(stub_ssp):
         with pytest.raises(SspError, match=r"unknown parameter set 'papr' \(this system has: "
                                            r"'nominal', 'paper'\)"):
             simulate(system, parameter_set="papr", stop_time=0.02)
-    with SspSystem(stub_ssp, ssd_name="paper.ssd") as variant:
+    with SspSystem(two_set_ssp, ssd_name="paper.ssd") as variant:
         assert variant.parameter_set_names == ["paper"]
         assert variant.parameter_values()["plant.current_y"] == 0.1
+
+
+def test_a_set_bound_only_in_its_own_ssd_is_found_there(stub_ssp, tmp_path):
+    assert ssd_for_parameter_set(stub_ssp, "nominal") == "nominal.ssd"
+    assert ssd_for_parameter_set(stub_ssp, None) == "SystemStructure.ssd"
+    for name in ("inline", "../nominal", ""):
+        assert ssd_for_parameter_set(stub_ssp, name) == "SystemStructure.ssd"
+    assert ssd_for_parameter_set(tmp_path / "absent.ssp", "nominal") == "SystemStructure.ssd"
+    with SspSystem(stub_ssp) as system:
+        with pytest.raises(SspError, match=r"^unknown parameter set 'nominal' \(this system has: "
+                                           r"'paper'\); .*auvms_stub.ssp binds it in "
+                                           r"nominal.ssd: SspSystem\(path, 'nominal.ssd'\)$"):
+            simulate(system, parameter_set="nominal", stop_time=0.02)
+    with SspSystem(stub_ssp, ssd_for_parameter_set(stub_ssp, "nominal")) as system:
+        assert system.parameter_values("nominal")["plant.current_x"] == 0.0
 
 
 def _short_run(path, **options) -> np.ndarray:
@@ -347,17 +495,17 @@ def _short_run(path, **options) -> np.ndarray:
         return simulate(system, stop_time=0.02, progress=False, **options)
 
 
-def test_parameter_sets_and_overrides_reach_the_fmus(stub_ssp, stub_fmus):
-    nominal = _short_run(stub_ssp)
-    paper = _short_run(stub_ssp, parameter_set="paper")
-    override = _short_run(stub_ssp, parameter_set="paper",
+def test_parameter_sets_and_overrides_reach_the_fmus(two_set_ssp, stub_fmus):
+    nominal = _short_run(two_set_ssp)
+    paper = _short_run(two_set_ssp, parameter_set="paper")
+    override = _short_run(two_set_ssp, parameter_set="paper",
                          parameters={"plant.x0": 1.0, "controller.model_scale": 0.5})
     # x0 moves the recorded true state; noise and current change the measurements.
     assert nominal["plant.x"][0] == PlantSettings().x0 and override["plant.x"][0] == 1.0
     assert nominal["plant.x_m"][-1] != paper["plant.x_m"][-1]
     assert override["controller.fx_task"][1] != paper["controller.fx_task"][1]
     # current_x read back from the FMU itself, set exactly as the master sets it
-    with SspSystem(stub_ssp) as system:
+    with SspSystem(two_set_ssp) as system:
         values = system.parameter_values("paper")
     description = read_model_description(stub_fmus["plant"])
     reference = {v.name: v.valueReference for v in description.modelVariables}
@@ -530,8 +678,8 @@ def test_missing_and_corrupt_archives(tmp_path):
      "holds osp:VariableStepAlgorithm; only osp:Algorithm/osp:FixedStepAlgorithm"),
     ('source="resources/StubController.fmu"', 'source="resources/Nothing.fmu"', SspError,
      "component 'controller': source 'resources/Nothing.fmu' does not exist"),
-    ('source="resources/StubController.fmu"', 'source="resources/StubController.fmu" '
-     'type="application/x-ssp-definition"', SspUnsupported,
+    ('type="application/x-fmu-sharedlibrary" source="resources/StubController.fmu"',
+     'type="application/x-ssp-definition" source="resources/StubController.fmu"', SspUnsupported,
      "components of type 'application/x-ssp-definition' are not supported"),
 ])
 def test_bad_system_descriptions_name_the_problem(unpacked, old, new, error, message):

@@ -1,13 +1,26 @@
-"""Build step for the SSP systems: build/ssp/auvms_<controller>.ssp, one per controller.
+"""Build step for the SSP systems: build/ssp/auvms_<controller>.ssp, one per controller, on the
+pythonfmu FMUs of build/fmus/, and auvms_<controller>_native.ssp on the native FMUs of
+build/fmus/native/ when those are built. A variant of the FMUs (FmuVariant) is a folder of
+<ModelName>.fmu files and a name; write_ssp and build_ssp take any.
 
 Each archive holds the three FMUs under resources/, the parameter sets of ssp/parameter_sets/
-(copied to resources/<component>.<set>.ssv) and three system descriptions (SSP 1.0):
-  SystemStructure.ssd  binds every set, nominal first: libcosim's default set is each
-                       component's first binding, so it runs 'nominal'; our master or
-                       libcosim's C++ API can choose 'paper' by name;
-  nominal.ssd, paper.ssd  the same system binding one set only, for hosts that cannot choose
-                       a set by name (libcosimpy, the cosim command line) or that apply every
-                       binding of a component (the SSP 1.0 text's reading).
+(copied to resources/<component>.<set>.ssv) and these system descriptions (SSP 1.0), written
+so that our master, libcosim and OMSimulator (command line and Python API) run the archive as
+it is:
+  SystemStructure.ssd  named <system>: binds the default set (DEFAULT_PARAMETER_SET, the
+                       paper scenario) only; what an engine runs when it is given the archive;
+  <set>.ssd            named <system>_<set>: the same system binding only that set, for every
+                       set; our master and libcosim open it by file name, OMSimulator's Python
+                       API by variant (= description) name.
+One set per description because engines disagree on several bindings of one component: our
+master and libcosim apply the first by default, OMSimulator's library the alphabetically last
+source, its Python API the last in document order. Beside that, every description has:
+  - the communication step twice: in DefaultExperiment, libcosim's osp:FixedStepAlgorithm
+    annotation (libcosim matches the literal prefixes ssd, ssc, ssv, osp); as the system's
+    first ssc:Annotation, after ssd:Connections, OMSimulator's oms:FixedStepMaster, from
+    which alone it recognizes the system's type (it reads only that first annotation);
+  - an explicit type on every component (OMSimulator's Python API drops components without);
+  - no annotations on components (OMSimulator refuses them: no osp:StepSizeHint).
 An archive is rebuilt only when the digest of its inputs (FMUs, parameter sets, this file and
 format.py) differs from the one recorded beside it. The components, connections, default
 experiment and parameter sets are those of auvmslib.interface. `python -m
@@ -26,15 +39,45 @@ from pathlib import Path
 from fmpy import read_model_description
 from lxml import etree
 
-from auvmslib.interface import (CONNECTIONS, CONTROLLERS, DEFAULT_EXPERIMENT, PARAMETER_SETS,
-                                system_components)
+from auvmslib.interface import (CONNECTIONS, CONTROLLERS, DEFAULT_EXPERIMENT,
+                                DEFAULT_PARAMETER_SET, PARAMETER_SETS, system_components)
 
 from orchestration.errors import SspBuildError, SspError
-from orchestration.paths import PARAMETER_SET_DIR, PROJECT_ROOT, fmu_path, ssp_path
-from orchestration.ssp.format import (BASE_UNIT_KEYS, NS, OSP_ANNOTATION_TYPE, base_unit,
-                                      is_default_base_unit_value, validate_against_schema)
+from orchestration.paths import (FMU_DIR, NATIVE_FMU_DIR, PARAMETER_SET_DIR, PROJECT_ROOT,
+                                 SSP_DIR, system_name)
+from orchestration.ssp.format import (BASE_UNIT_KEYS, DEFAULT_SSD, FMU_COMPONENT_TYPE, NS,
+                                      OMS_ANNOTATION_TYPE, OSP_ANNOTATION_TYPE, base_unit,
+                                      is_default_base_unit_value, parameter_set_ssd,
+                                      validate_against_schema)
 
-SSD_NSMAP = {p: NS[p] for p in ("ssd", "ssc", "ssv", "osp")}  # libcosim matches these prefixes
+# libcosim matches the prefixes ssd, ssc, ssv, osp literally, OMSimulator the prefix oms.
+SSD_NSMAP = {p: NS[p] for p in ("ssd", "ssc", "ssv", "osp", "oms")}
+# OMSimulator's fixed-step master ("oms-ma"); it passes relativeTolerance to setupExperiment
+# (our FMUs ignore it) and writes 1e-06 when it exports a system itself.
+OMS_MASTER, OMS_RELATIVE_TOLERANCE = "oms-ma", "1e-06"
+
+
+@dataclass(frozen=True)
+class FmuVariant:
+    """A form of the components: the folder holding its <ModelName>.fmu files, and its name
+    (None for the pythonfmu FMUs; else the suffix of its systems' names, auvms_<c>_<name>)."""
+    name: str | None
+    fmu_dir: Path
+
+    def fmus(self, controller: str) -> dict[str, Path]:
+        """Component name -> FMU of the system with `controller`, in SSD order."""
+        return {c.name: self.fmu_dir / f"{c.model.name}.fmu"
+                for c in system_components(controller)}
+
+    def system_name(self, controller: str) -> str:
+        return system_name(controller, self.name)
+
+    def missing(self, controller: str) -> list[Path]:
+        return [p for p in self.fmus(controller).values() if not p.is_file()]
+
+
+PYTHONFMU = FmuVariant(None, FMU_DIR)
+NATIVE = FmuVariant("native", NATIVE_FMU_DIR)
 
 
 @dataclass(frozen=True)
@@ -48,9 +91,9 @@ class ParameterSetSource:
         return f"resources/{self.path.name}"
 
 
-def system_fmus(controller: str) -> dict[str, Path]:
+def system_fmus(controller: str, variant: FmuVariant = PYTHONFMU) -> dict[str, Path]:
     """Component name -> FMU of the system with `controller`, in SSD order."""
-    return {c.name: fmu_path(c.model.name) for c in system_components(controller)}
+    return variant.fmus(controller)
 
 
 def parameter_set_sources(components, directory: Path = PARAMETER_SET_DIR,
@@ -134,13 +177,14 @@ def _unit_definitions(descriptions: dict) -> dict[str, tuple]:
     return units
 
 
-def ssd_document(system_name: str, description_text: str, fmus: dict[str, Path],
+def ssd_document(name: str, system_name: str, description_text: str, fmus: dict[str, Path],
                  descriptions: dict, bindings: list[ParameterSetSource],
                  parameter_names: dict[str, list[str]]) -> etree._Element:
-    """The SystemStructure.ssd of the system: components with their connectors and
-    parameter bindings, the connections of the contract, units, default experiment."""
+    """A system description `name` of the system: components with their connectors and
+    parameter bindings, the connections of the contract, OMSimulator's system annotation,
+    units, default experiment with libcosim's step annotation."""
     root = etree.Element(f"{{{NS['ssd']}}}SystemStructureDescription", nsmap=SSD_NSMAP,
-                         name=system_name, version="1.0",
+                         name=name, version="1.0",
                          generationTool="auvms-cosim orchestration.ssp.builder")
     system = _element(root, "ssd:System", name=system_name, description=description_text)
     elements = _element(system, "ssd:Elements")
@@ -148,7 +192,8 @@ def ssd_document(system_name: str, description_text: str, fmus: dict[str, Path],
     for component, fmu in fmus.items():
         description = descriptions[component]
         element = _element(elements, "ssd:Component", name=component,
-                           source=f"resources/{fmu.name}", implementation="CoSimulation")
+                           type=FMU_COMPONENT_TYPE, source=f"resources/{fmu.name}",
+                           implementation="CoSimulation")
         connectors = _element(element, "ssd:Connectors")
         variables = _variables(description)
         for causality in ("input", "output"):
@@ -169,6 +214,11 @@ def ssd_document(system_name: str, description_text: str, fmus: dict[str, Path],
     for start, start_name, end, end_name in CONNECTIONS:
         _element(connections, "ssd:Connection", startElement=start, startConnector=start_name,
                  endElement=end, endConnector=end_name)
+    oms = _element(_element(_element(system, "ssd:Annotations"), "ssc:Annotation",
+                            type=OMS_ANNOTATION_TYPE), "oms:Annotations")
+    _element(_element(oms, "oms:SimulationInformation"), "oms:FixedStepMaster",
+             description=OMS_MASTER, stepSize=repr(DEFAULT_EXPERIMENT.step),
+             relativeTolerance=OMS_RELATIVE_TOLERANCE)
     definitions = _unit_definitions(descriptions)
     used_units = sorted(u for u in used_units if u)
     units = _element(root, "ssd:Units") if used_units else None
@@ -192,8 +242,10 @@ def _xml_bytes(root) -> bytes:
 
 
 def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[str, Path],
-              parameter_set_dir: Path = PARAMETER_SET_DIR) -> Path:
-    """Write the archive `target` for the components `fmus` (name -> FMU file)."""
+              parameter_set_dir: Path = PARAMETER_SET_DIR,
+              default_set: str = DEFAULT_PARAMETER_SET) -> Path:
+    """Write the archive `target` for the components `fmus` (name -> FMU file), its
+    SystemStructure.ssd binding `default_set`."""
     missing = [str(p) for p in fmus.values() if not p.is_file()]
     if missing:
         raise SspBuildError(f"{system_name}: FMU not built: {', '.join(missing)}")
@@ -205,13 +257,17 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
         for name in _read_parameter_set(binding, descriptions[binding.component]):
             if name not in parameter_names.setdefault(binding.component, []):
                 parameter_names[binding.component].append(name)
-    documents = {"SystemStructure.ssd": bindings}
-    for set_name in dict.fromkeys(b.name for b in bindings):
-        documents[f"{set_name}.ssd"] = [b for b in bindings if b.name == set_name]
+    set_names = list(dict.fromkeys(b.name for b in bindings))
+    if set_names and default_set not in set_names:
+        raise SspBuildError(f"{system_name}: the default parameter set '{default_set}' has no "
+                            f"files in {parameter_set_dir} (sets found: {', '.join(set_names)})")
+    # file -> (description name, the set it binds)
+    documents = {DEFAULT_SSD: (system_name, default_set if set_names else None),
+                 **{parameter_set_ssd(n): (f"{system_name}_{n}", n) for n in set_names}}
     files: dict[str, bytes] = {}
-    for file_name, chosen in documents.items():
-        root = ssd_document(system_name, description_text, fmus, descriptions, chosen,
-                            parameter_names)
+    for file_name, (name, set_name) in documents.items():
+        root = ssd_document(name, system_name, description_text, fmus, descriptions,
+                            [b for b in bindings if b.name == set_name], parameter_names)
         validate_against_schema(root, "ssd", f"{system_name}/{file_name}")
         files[file_name] = _xml_bytes(root)
     for binding in bindings:
@@ -246,28 +302,46 @@ def _stamp(target: Path) -> Path:
     return target.with_name(target.name + ".sha256")
 
 
-def build_ssp(controller: str, force: bool = False, quiet: bool = False) -> Path:
-    """Build build/ssp/auvms_<controller>.ssp unless it is up to date."""
-    target, fmus = ssp_path(controller), system_fmus(controller)
-    missing = [str(p) for p in fmus.values() if not p.is_file()]
+def build_ssp(controller: str, variant: FmuVariant = PYTHONFMU, directory: Path = SSP_DIR,
+              force: bool = False, quiet: bool = False) -> Path:
+    """Build directory/<system>.ssp, the system with `controller` on the FMUs of `variant`,
+    unless it is up to date."""
+    name, fmus = variant.system_name(controller), variant.fmus(controller)
+    target = directory / f"{name}.ssp"
+    missing = variant.missing(controller)
     if missing:
-        raise SspBuildError(f"auvms_{controller}.ssp needs FMUs that are not built: "
-                            f"{', '.join(missing)}")
+        raise SspBuildError(f"{target.name} needs FMUs that are not built: "
+                            f"{', '.join(map(str, missing))}")
     digest = input_digest(fmus)
     stamp = _stamp(target)
     if not force and target.is_file() and stamp.is_file() and stamp.read_text() == digest:
         return target
     if not quiet:
         print(f"[build] {target.name}", file=sys.stderr, flush=True)
-    write_ssp(target, f"auvms_{controller}",
-              f"AUVMS task-space tracking with the {CONTROLLERS[controller].model.name}", fmus)
+    form = f" ({variant.name} FMUs)" if variant.name else ""
+    write_ssp(target, name, f"AUVMS task-space tracking with the "
+                            f"{CONTROLLERS[controller].model.name}{form}", fmus)
     stamp.write_text(digest)
     return target
 
 
-def build_ssps(force: bool = False, quiet: bool = False) -> list[Path]:
-    """Build the system of every controller of the registry (its FMUs must be built)."""
-    return [build_ssp(controller, force=force, quiet=quiet) for controller in CONTROLLERS]
+def build_ssps(force: bool = False, quiet: bool = False, directory: Path = SSP_DIR,
+               variants: tuple[FmuVariant, ...] = (PYTHONFMU, NATIVE)) -> list[Path]:
+    """Build the system of every controller of the registry on the first variant (its FMUs
+    must be built) and on each further variant whose FMUs of that system are all built (the
+    native FMUs exist only once built)."""
+    built = [build_ssp(controller, variants[0], directory, force, quiet)
+             for controller in CONTROLLERS]
+    for variant in variants[1:]:
+        for controller in CONTROLLERS:
+            missing = variant.missing(controller)
+            if not missing:
+                built.append(build_ssp(controller, variant, directory, force, quiet))
+            elif len(missing) < len(variant.fmus(controller)) and not quiet:
+                print(f"[build] {variant.system_name(controller)}.ssp skipped: "
+                      f"{', '.join(p.name for p in missing)} not built in {variant.fmu_dir}",
+                      file=sys.stderr, flush=True)
+    return built
 
 
 def main(argv: list[str] | None = None) -> int:

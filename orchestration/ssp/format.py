@@ -1,7 +1,9 @@
-"""What reading and writing SSP 1.0 files share: namespaces, the libcosim annotation, media
-types, base-unit keys and the validation against the standard's schemas (shipped by FMPy)."""
+"""What reading and writing SSP 1.0 files share: namespaces, the libcosim and OMSimulator
+annotations, media types, the .ssd of a parameter set, base-unit keys and the validation
+against the standard's schemas (shipped by FMPy)."""
 from __future__ import annotations
 
+import zipfile
 from functools import cache
 from pathlib import Path
 
@@ -16,9 +18,12 @@ NS = {"ssd": SSP1 + "SystemStructureDescription",
       "ssv": SSP1 + "SystemStructureParameterValues",
       "ssm": SSP1 + "SystemStructureParameterMapping",
       "ssb": SSP1 + "SystemStructureSignalDictionary",
-      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+      "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
 # libcosim's annotation type (osp:FixedStepAlgorithm baseStepSize, osp:StepSizeHint).
 OSP_ANNOTATION_TYPE = "com.opensimulationplatform"
+# OMSimulator's vendor annotation type (oms:Annotations/oms:SimulationInformation on a system).
+OMS_ANNOTATION_TYPE = "org.openmodelica"
 DEFAULT_SSD = "SystemStructure.ssd"
 FMU_COMPONENT_TYPE = "application/x-fmu-sharedlibrary"
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
@@ -28,6 +33,30 @@ _BASE_UNIT_DEFAULTS = {"factor": 1.0, "offset": 0.0}  # every exponent: 0
 SCHEMA_DIR = Path(fmpy.__file__).parent / "ssp" / "schema"
 SCHEMA_FILES = {"ssd": "SystemStructureDescription.xsd",
                 "ssv": "SystemStructureParameterValues.xsd"}
+
+
+def parameter_set_ssd(parameter_set: str) -> str:
+    """'<set>.ssd': the file of an archive whose system binds only that parameter set (the
+    project's archives hold one per set, for hosts that cannot choose a set by name)."""
+    return f"{parameter_set}.ssd"
+
+
+def ssd_for_parameter_set(path: str | Path, parameter_set: str | None) -> str:
+    """The .ssd to open in the archive or folder `path` for `parameter_set`: '<set>.ssd' if
+    `path` holds one, else SystemStructure.ssd (which must then bind the set; the reader
+    says so if it does not). An unreadable `path` gives SystemStructure.ssd too: opening it
+    then reports the problem."""
+    if parameter_set is None or Path(parameter_set).name != parameter_set or \
+            parameter_set in ("", ".", ".."):
+        return DEFAULT_SSD  # not a plain name: no file of `path`
+    name, path = parameter_set_ssd(parameter_set), Path(path)
+    if path.is_dir():
+        return name if (path / name).is_file() else DEFAULT_SSD
+    try:
+        with zipfile.ZipFile(path) as archive:
+            return name if name in archive.namelist() else DEFAULT_SSD
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError):
+        return DEFAULT_SSD
 
 
 def qualified(name: str) -> str:

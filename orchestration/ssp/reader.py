@@ -36,7 +36,7 @@ from orchestration.errors import SspError, SspUnsupported
 from orchestration.paths import LIBRARY_DIR, LIBRARY_PACKAGES
 from orchestration.ssp.format import (DEFAULT_SSD, FMU_COMPONENT_TYPE, NS, OSP_ANNOTATION_TYPE,
                                       PARAMETER_SET_TYPE, base_unit, prefixed, qualified,
-                                      validate_against_schema)
+                                      ssd_for_parameter_set, validate_against_schema)
 
 
 def _check_bundled_library(unzip_dir: Path, what: str) -> None:
@@ -449,8 +449,11 @@ class SspSystem:
         """'component.variable' -> value of the chosen set (libcosim's rule, module doc)."""
         if parameter_set is not None and parameter_set not in self.parameter_set_names:
             available = ", ".join(f"'{n}'" for n in self.parameter_set_names) or "none"
+            variant = ssd_for_parameter_set(self._root, parameter_set)
+            hint = f"; {self.path} binds it in {variant}: SspSystem(path, '{variant}')" \
+                if variant != DEFAULT_SSD else ""
             raise SspError(f"unknown parameter set '{parameter_set}' (this system has: "
-                           f"{available})")
+                           f"{available}){hint}")
         values = {}
         for component in self.components.values():
             chosen = component.parameter_sets[:1] if parameter_set is None else \

@@ -124,10 +124,12 @@ CONNECTIONS: tuple[tuple[str, str, str, str], ...] = (
     *[(PLANT_COMPONENT, s.name, CONTROLLER_COMPONENT, s.name) for s in PLANT_MEASURED],
     *[(CONTROLLER_COMPONENT, s.name, PLANT_COMPONENT, s.name) for s in PLANT_INPUTS])
 # The systems' parameter sets (ssp/parameter_sets/<component>.<set>.ssv): none of the
-# paper's disturbances, and the paper's Section V-C scenario. An archive binds them in this
-# order; the first is the default set (libcosim applies each component's first binding).
+# paper's disturbances, and the paper's Section V-C scenario. An archive holds <set>.ssd for
+# each, binding that set only; its SystemStructure.ssd binds the default set, the scenario
+# users run (orchestration/ssp/builder.py).
 NOMINAL_SCENARIO, PAPER_SCENARIO = "nominal", "paper"
 PARAMETER_SETS = (NOMINAL_SCENARIO, PAPER_SCENARIO)
+DEFAULT_PARAMETER_SET = PAPER_SCENARIO
 
 
 def system_components(controller: str) -> tuple[Component, ...]:
