@@ -44,7 +44,8 @@ from auvmslib.interface import (CONNECTIONS, CONTROLLERS, DEFAULT_EXPERIMENT,
 
 from orchestration.errors import SspBuildError, SspError
 from orchestration.paths import (FMU_DIR, NATIVE_FMU_DIR, PARAMETER_SET_DIR, PROJECT_ROOT,
-                                 SSP_DIR, system_name)
+                                 SSP_DIR)
+from orchestration.paths import system_name as registry_system_name
 from orchestration.ssp.format import (BASE_UNIT_KEYS, DEFAULT_SSD, FMU_COMPONENT_TYPE, NS,
                                       OMS_ANNOTATION_TYPE, OSP_ANNOTATION_TYPE, base_unit,
                                       is_default_base_unit_value, parameter_set_ssd,
@@ -52,8 +53,8 @@ from orchestration.ssp.format import (BASE_UNIT_KEYS, DEFAULT_SSD, FMU_COMPONENT
 
 # libcosim matches the prefixes ssd, ssc, ssv, osp literally, OMSimulator the prefix oms.
 SSD_NSMAP = {p: NS[p] for p in ("ssd", "ssc", "ssv", "osp", "oms")}
-# OMSimulator's fixed-step master ("oms-ma"); it passes relativeTolerance to setupExperiment
-# (our FMUs ignore it) and writes 1e-06 when it exports a system itself.
+# OMSimulator's fixed-step master ("oms-ma"). It passes the relative tolerance to each FMU's
+# setupExperiment, which our FMUs ignore (its command line sets its own, --tolerance).
 OMS_MASTER, OMS_RELATIVE_TOLERANCE = "oms-ma", "1e-06"
 
 
@@ -70,7 +71,7 @@ class FmuVariant:
                 for c in system_components(controller)}
 
     def system_name(self, controller: str) -> str:
-        return system_name(controller, self.name)
+        return registry_system_name(controller, self.name)
 
     def missing(self, controller: str) -> list[Path]:
         return [p for p in self.fmus(controller).values() if not p.is_file()]
