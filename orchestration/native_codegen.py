@@ -216,7 +216,7 @@ def source_text() -> str:
     lines.append("const char *const STATE_NAMES[STATE_SIZE] = {"
                  + ", ".join(f'"{name}"' for name in plant.STATE_NAMES) + "};")
     for name in ("SIFLC_TABLE_DS", "SIFLC_TABLE_MINUS_U"):
-        values = ", ".join(c_double(v) for v in getattr(fuzzy, name).tolist())
+        values = ", ".join(c_double(v) for v in getattr(fuzzy, name))
         lines.append(f"const double {name}[SIFLC_TABLE_SIZE] = {{{values}}};")
     lines += ["", "const LoopSegment LOOP_SEGMENTS[LOOP_SEGMENT_COUNT] = {"]
     lines += [f"    {_segment_initializer(t, s)}," for t, s in trajectory.LOOP_SEGMENTS]

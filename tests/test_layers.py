@@ -48,7 +48,9 @@ LAYERS = {
 }
 CLI, CLI_ENTRY = "orchestration.cli", "orchestration.run"
 # Third-party modules a function may import, and why it must wait.
-DEFERRED = {"distributed": "2 s and 30 MB to import, needed only for a sweep on a cluster"}
+DEFERRED = {"distributed": "2 s and 30 MB to import, needed only for a sweep on a cluster",
+            "numpy": "the model library's conveniences returning arrays (analysis, tests) "
+                     "import it; the FMUs run without it (tests/test_fmu_portability.py)"}
 
 
 def module_files() -> dict[str, Path]:

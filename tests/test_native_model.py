@@ -184,7 +184,7 @@ def test_equations_of_motion(native, hydrodynamics):
         params = PARAMS if trial == 0 else random_parameters(rng)
         py, c = AuvmsDynamics(params, hydrodynamics), native.dynamics(params, hydrodynamics)
         assert_same(native.dynamics_constants(c),
-                    [*py.m_rb.ravel(), *py.m_a.ravel(), *py.m_total.ravel(), *py.geometry,
+                    [*py._rigid_masses, *py._added_masses, *py._masses, *py.geometry,
                      *py._damping], "constants")
         for _ in range(50):
             q, qd = random_state(rng, speed=rng.choice([0.1, 1.0, 5.0]))
@@ -435,7 +435,7 @@ def test_controller_settings_refused_with_the_python_message(native):
 def test_siflc_surface_over_its_whole_input_range(native):
     from auvmslib.fuzzy import SIFLC_TABLE_DS
     points = np.linspace(-1.2, 1.2, 24001).tolist()
-    for d in SIFLC_TABLE_DS.tolist():
+    for d in SIFLC_TABLE_DS:
         points += [d, math.nextafter(d, -1), math.nextafter(d, 1)]
     points += [0.0, -0.0, math.inf, -math.inf, math.nan, 1e300, -1e-300]
     for ds in points:

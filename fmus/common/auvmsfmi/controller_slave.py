@@ -38,7 +38,7 @@ class TaskControllerSlave(AuvmsSlave):
     def internal_state(self):
         if self.controller is None:
             return None
-        return {name: value.tolist() for name, value in self.controller.get_state().items()}
+        return self.controller.get_state()
 
     def restore_internal_state(self, state):
         controller = None

@@ -1,5 +1,7 @@
-"""Model library of the AUVMS co-simulation components: plain Python and numpy, no FMI.
+"""Model library of the AUVMS co-simulation components: plain Python, no FMI. numpy is
+imported only by the conveniences that return arrays (analysis, tests): the FMUs run
+without it.
 
-Bundled unchanged into every FMU of the project (the package name is unique to the project,
-since all pythonfmu FMUs of one process share one module cache).
+Bundled into every FMU of the project under a name unique to that build (auvmslib_b<digest>,
+orchestration/build.py), since all pythonfmu FMUs of one process share one module cache.
 """

@@ -12,8 +12,6 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-import numpy as np
-
 from .control import TaskState, mat2_vec
 from .fuzzy import cflc_output, siflc_u
 from .parameters import NONNEGATIVE, POSITIVE, param_field, validate_fields
@@ -183,12 +181,12 @@ class TaskController:
     def __init__(self, law, machinery):
         self.law, self.machinery = law, machinery
 
-    def get_state(self) -> dict[str, np.ndarray]:
-        """The law's internal states (copies), for saving and restoring."""
-        return {name: np.array(value, float) for name, value in self.law.state.items()}
+    def get_state(self) -> dict[str, list[float]]:
+        """The law's internal states (copies, lists of floats), for saving and restoring."""
+        return {name: [float(v) for v in value] for name, value in self.law.state.items()}
 
     def set_state(self, state: Mapping[str, Sequence[float]]) -> None:
-        """Restore a get_state() (arrays or lists); raises ValueError if it does not fit."""
+        """Restore a get_state() (lists or arrays); raises ValueError if it does not fit."""
         expected = set(self.law.state)
         if set(state) != expected:
             raise ValueError(f"controller state must have exactly the entries {sorted(expected)}, "
@@ -199,6 +197,15 @@ class TaskController:
                 raise ValueError(f"controller state '{name}' must have "
                                  f"{len(self.law.state[name])} entries, got {len(value)}")
         self.law.state = restored
+
+    def checkpoint(self) -> dict:
+        """What rollback() needs to undo the steps that follow: the law's state itself, not a
+        copy (every law replaces its state at each step, it never changes it)."""
+        return self.law.state
+
+    def rollback(self, checkpoint: dict) -> None:
+        """Return to a checkpoint() (of this controller)."""
+        self.law.state = checkpoint
 
     def step(self, desired, measured, step: float) -> ControllerOutput:
         """Commands from the inputs at the start of a step (sequences of floats); advances

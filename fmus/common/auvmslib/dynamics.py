@@ -30,11 +30,13 @@ auvmslib.dynamics_reference; the tests assert that the two agree to rounding.
 from __future__ import annotations
 
 import math
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from . import spd5
 from .parameters import PlantParameters
+
+if TYPE_CHECKING:  # the functions returning arrays import numpy when called: FMUs need none
+    import numpy as np
 
 N_DOF = 5
 N_THRUSTERS = 4
@@ -42,10 +44,11 @@ N_THRUSTERS = 4
 
 def thruster_matrix(params: PlantParameters) -> np.ndarray:
     """B in (X_b, Y_b, N) = B f for thrusters T1..T4 (docs/interfaces.md)."""
+    import numpy
     ty, tx = params.thruster_y, params.thruster_x
-    return np.array([[1.0, 1.0, 0.0, 0.0],
-                     [0.0, 0.0, 1.0, 1.0],
-                     [-ty, ty, tx, -tx]])
+    return numpy.array([[1.0, 1.0, 0.0, 0.0],
+                        [0.0, 0.0, 1.0, 1.0],
+                        [-ty, ty, tx, -tx]])
 
 
 def end_effector_kinematics(params: PlantParameters, q, qd) -> tuple:
@@ -75,17 +78,20 @@ def end_effector_kinematics(params: PlantParameters, q, qd) -> tuple:
 
 def end_effector(params: PlantParameters, q) -> np.ndarray:
     """Inertial end-effector position p_ee(q) (docs/interfaces.md)."""
-    return np.array(end_effector_kinematics(params, q, (0.0,) * N_DOF)[0])
+    import numpy
+    return numpy.array(end_effector_kinematics(params, q, (0.0,) * N_DOF)[0])
 
 
 def end_effector_jacobian(params: PlantParameters, q) -> np.ndarray:
     """J(q), 2x5, with p_ee' = J qd."""
-    return np.array(end_effector_kinematics(params, q, (0.0,) * N_DOF)[2:4])
+    import numpy
+    return numpy.array(end_effector_kinematics(params, q, (0.0,) * N_DOF)[2:4])
 
 
 def end_effector_jdot_qd(params: PlantParameters, q, qd) -> np.ndarray:
     """Jdot qd: the end effector's acceleration at zero qdd (centripetal terms)."""
-    return np.array(end_effector_kinematics(params, q, qd)[4])
+    import numpy
+    return numpy.array(end_effector_kinematics(params, q, qd)[4])
 
 
 def arm_rows(params_geometry: tuple, psi: float, q1: float, q2: float) -> tuple:
@@ -167,23 +173,21 @@ class AuvmsDynamics:
         self.hydrodynamics = bool(hydrodynamics)
         p = params
         iz1, iz2 = p.link_inertias
-        # Diagonals of M_RB,b and M_A,b: (surge / axial, sway / transverse, yaw).
-        self.m_rb = np.array([[p.m_v, p.m_v, p.Iz_v], [p.m1, p.m1, iz1], [p.m2, p.m2, iz2]])
+        # Diagonals of M_RB,b and M_A,b per body (vehicle, link 1, link 2), row after row:
+        # (surge / axial, sway / transverse, yaw).
+        rigid = (p.m_v, p.m_v, p.Iz_v, p.m1, p.m1, iz1, p.m2, p.m2, iz2)
         if self.hydrodynamics:
             a1, a2 = p.link_added_masses
             ai1, ai2 = p.link_added_inertias
-            self.m_a = np.array([[-p.X_udot, -p.Y_vdot, -p.N_rdot],
-                                 [0.0, a1, ai1], [0.0, a2, ai2]])
+            added = (-p.X_udot, -p.Y_vdot, -p.N_rdot, 0.0, a1, ai1, 0.0, a2, ai2)
         else:
-            self.m_a = np.zeros((3, 3))
-        self.m_total = self.m_rb + self.m_a
-        self.B = thruster_matrix(p)
+            added = (0.0,) * 9
         # Scalars of the closed forms: geometry, row masses, damping coefficients; per link
         # half length and drag coefficient 0.5 rho Cd (2 r) per unit length.
         self.geometry = (p.base_x, p.base_y, 0.5 * p.l1, 0.5 * p.l2, p.l1)
-        self._masses = tuple(self.m_total.ravel().tolist())
-        self._rigid_masses, self._added_masses = (tuple(self.m_rb.ravel().tolist()),
-                                                  tuple(self.m_a.ravel().tolist()))
+        self._rigid_masses = tuple(float(m) for m in rigid)
+        self._added_masses = tuple(float(m) for m in added)
+        self._masses = tuple(r + a for r, a in zip(self._rigid_masses, self._added_masses))
         self._damping = (p.X_u, p.X_uu, p.Y_v, p.Y_vv, p.N_r, p.N_rr,
                          0.5 * p.l1, p.rho * p.Cd1 * p.r1, 0.5 * p.l2, p.rho * p.Cd2 * p.r2)
 
@@ -252,13 +256,15 @@ class AuvmsDynamics:
 
     def bias_vector(self, q: np.ndarray, qd_r: np.ndarray) -> np.ndarray:
         """n(q, qd_r) = C(q, qd_r) qd_r + D(q, qd_r) qd_r + g(q)."""
-        return np.array(self.terms(q, qd_r)[1])
+        import numpy
+        return numpy.array(self.terms(q, qd_r)[1])
 
     def damping_vector(self, q: np.ndarray, qd_r: np.ndarray) -> np.ndarray:
         """D(q, qd_r) qd_r: vehicle linear and quadratic damping plus link cross-flow drag, as
         generalized forces on the left-hand side (dissipative: qd_r . D qd_r >= 0)."""
+        import numpy
         undamped = self.terms(q, qd_r, include_damping=False)[1]
-        return self.bias_vector(q, qd_r) - np.array(undamped)
+        return self.bias_vector(q, qd_r) - numpy.array(undamped)
 
     def relative_velocity(self, qd, current) -> tuple:
         """qd_r = qd - (Vx, Vy, 0, 0, 0): velocity through the water (qd without hydrodynamics)."""

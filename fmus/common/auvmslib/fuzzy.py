@@ -14,12 +14,10 @@ from __future__ import annotations
 import bisect
 import math
 
-import numpy as np
-
 # -- SIFLC: Table III ----------------------------------------------------------------------
 # Signed distance ds (breakpoints) and -U_SIFLC at them; linear in between, saturated outside.
-SIFLC_TABLE_DS = np.array([-0.7, -0.466, -0.233, 0.0, 0.233, 0.466, 0.7])
-SIFLC_TABLE_MINUS_U = np.array([-0.99, -0.66, -0.33, 0.0, 0.33, 0.66, 0.99])
+SIFLC_TABLE_DS = (-0.7, -0.466, -0.233, 0.0, 0.233, 0.466, 0.7)
+SIFLC_TABLE_MINUS_U = (-0.99, -0.66, -0.33, 0.0, 0.33, 0.66, 0.99)
 
 
 def signed_distance(e, edot, chi: float = 1.0):
@@ -28,29 +26,28 @@ def signed_distance(e, edot, chi: float = 1.0):
     return (edot + chi * e) / math.sqrt(1.0 + chi * chi)
 
 
-_TABLE_DS = tuple(SIFLC_TABLE_DS.tolist())
-_TABLE_MINUS_U = tuple(SIFLC_TABLE_MINUS_U.tolist())
 _TABLE_SLOPES = tuple((u1 - u0) / (d1 - d0) for d0, d1, u0, u1 in zip(
-    _TABLE_DS, _TABLE_DS[1:], _TABLE_MINUS_U, _TABLE_MINUS_U[1:]))
+    SIFLC_TABLE_DS, SIFLC_TABLE_DS[1:], SIFLC_TABLE_MINUS_U, SIFLC_TABLE_MINUS_U[1:]))
 
 
 def siflc_minus_u(ds):
     """-U_SIFLC for a signed distance ds (scalar or array): the Table III piecewise-linear
     surface, increasing in ds, saturating at +-0.99 for |ds| >= 0.7.
 
-    Arrays go to np.interp; a scalar takes the same arithmetic in plain Python (bit for bit
-    np.interp's: slope (u[j+1] - u[j]) / (d[j+1] - d[j]) times (ds - d[j]) plus u[j]), which
-    costs a tenth of a call into numpy."""
+    Arrays go to numpy.interp (numpy is imported for them only); a scalar takes the same
+    arithmetic in plain Python (bit for bit numpy.interp's: slope (u[j+1] - u[j]) /
+    (d[j+1] - d[j]) times (ds - d[j]) plus u[j]), which costs a tenth of a call into numpy."""
     if not isinstance(ds, (float, int)):
-        return np.interp(ds, SIFLC_TABLE_DS, SIFLC_TABLE_MINUS_U)
-    if ds >= _TABLE_DS[-1]:
-        return _TABLE_MINUS_U[-1]
-    if ds < _TABLE_DS[0]:
-        return _TABLE_MINUS_U[0]
+        import numpy
+        return numpy.interp(ds, SIFLC_TABLE_DS, SIFLC_TABLE_MINUS_U)
+    if ds >= SIFLC_TABLE_DS[-1]:
+        return SIFLC_TABLE_MINUS_U[-1]
+    if ds < SIFLC_TABLE_DS[0]:
+        return SIFLC_TABLE_MINUS_U[0]
     if ds != ds:
         return math.nan
-    j = bisect.bisect_right(_TABLE_DS, ds) - 1
-    return _TABLE_SLOPES[j] * (ds - _TABLE_DS[j]) + _TABLE_MINUS_U[j]
+    j = bisect.bisect_right(SIFLC_TABLE_DS, ds) - 1
+    return _TABLE_SLOPES[j] * (ds - SIFLC_TABLE_DS[j]) + SIFLC_TABLE_MINUS_U[j]
 
 
 def siflc_u(ds):

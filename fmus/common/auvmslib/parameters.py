@@ -26,10 +26,14 @@ REQUIREMENT_TEXT = {POSITIVE: "a finite number > 0", NONNEGATIVE: "a finite numb
                     FINITE: "a finite number"}
 
 
-def param_field(default: float, unit: str, description: str, requirement: str = FINITE):
-    """A dataclass field carrying what the FMU declares: unit, description, requirement."""
-    return field(default=default, metadata={"unit": unit, "description": description,
-                                            "requirement": requirement})
+def param_field(default: float, unit: str, description: str, requirement: str = FINITE,
+                limits: tuple[int, int] | None = None):
+    """A dataclass field carrying what the FMU declares: unit, description, requirement and,
+    for an Integer, its range (minimum, maximum), which the FMU declares and enforces."""
+    metadata = {"unit": unit, "description": description, "requirement": requirement}
+    if limits is not None:
+        metadata["limits"] = limits
+    return field(default=default, metadata=metadata)
 
 
 @dataclass(frozen=True)

@@ -15,14 +15,16 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from . import noise
 from .dynamics import N_THRUSTERS, AuvmsDynamics, end_effector_kinematics
 from .parameters import NONNEGATIVE, PlantParameters, param_field, validate_fields, \
     validate_parameters
 from .signals import MEASURED_QUANTITIES, THRUSTS, TORQUES, names
+
+if TYPE_CHECKING:  # the conveniences returning arrays import numpy when called: FMUs need none
+    import numpy as np
 
 N_JOINTS = 2
 N_MEASURED = len(MEASURED_QUANTITIES)
@@ -37,6 +39,11 @@ STATE_SIZE = 26
 STATE_NAMES = (("x", "y", "psi", "q1", "q2", "xdot", "ydot", "r", "dq1", "dq2")
                + names(THRUSTS) + names(TORQUES)
                + tuple(f"sensor_{name}" for name in MEASURED_QUANTITIES))
+
+
+# The seeds an FMU accepts: the generator takes any integer, the FMUs the non-negative
+# fmi2Integers, so that a -1 meant as "random" (as in other tools) is refused, not a stream.
+SEED_LIMITS = (0, 2**31 - 1)
 
 
 class SimulationError(RuntimeError):
@@ -57,7 +64,8 @@ class PlantSettings:
     dist_tau1: float = param_field(0.0, "N.m", "constant external disturbance, joint 1 torque")
     dist_tau2: float = param_field(0.0, "N.m", "constant external disturbance, joint 2 torque")
     noise_enabled: bool = param_field(False, "", "sensor noise on/off")
-    noise_seed: int = param_field(1, "", "seed of the sensor-noise generator")
+    noise_seed: int = param_field(1, "", "seed of the sensor-noise generator (each seed "
+                                  "its own stream)", limits=SEED_LIMITS)
     noise_pos_mean: float = param_field(0.0, "m", "mean of the noise on x_m, y_m")
     noise_pos_std: float = param_field(0.0, "m", "standard deviation of the noise on x_m, y_m",
                                        NONNEGATIVE)
@@ -238,21 +246,21 @@ class AuvmsPlantModel:
     @property
     def state(self) -> np.ndarray:
         """The 26 integrated states (a copy; layout Q, QD, THRUST, TORQUE, SENSOR)."""
-        return np.array(self._x)
+        import numpy
+        return numpy.array(self._x)
 
     @state.setter
     def state(self, value) -> None:
         self._x = [float(v) for v in value]
 
-    def initial_state(self) -> np.ndarray:
+    def initial_state(self) -> list[float]:
         s = self.settings
-        q = np.array([s.x0, s.y0, s.psi0, s.q1_0, s.q2_0])
+        q = [float(v) for v in (s.x0, s.y0, s.psi0, s.q1_0, s.q2_0)]
         c, sn = math.cos(s.psi0), math.sin(s.psi0)
-        qd = np.array([c * s.u0 - sn * s.v0, sn * s.u0 + c * s.v0, s.r0, s.dq1_0, s.dq2_0])
-        state = np.zeros(STATE_SIZE)
-        state[Q], state[QD] = q, qd
-        state[SENSOR] = measured_quantities(q, qd)  # sensors settled at the start
-        return state
+        qd = [float(v) for v in (c * s.u0 - sn * s.v0, sn * s.u0 + c * s.v0, s.r0, s.dq1_0,
+                                 s.dq2_0)]
+        # actuators at rest, sensors settled at the start
+        return q + qd + [0.0] * (SENSOR.start - THRUST.start) + measured_quantities(q, qd)
 
     def set_commands(self, thrust_cmd, torque_cmd) -> None:
         """Commanded thruster forces (4) and joint torques (2), held until the next call."""
@@ -280,12 +288,13 @@ class AuvmsPlantModel:
         """The right-hand side of the 26 state equations: the mechanics (_accelerations) with
         the actuators' outputs, and the actuator and sensor lags (lag_rate). step() is
         classic_rk4 of exactly this, arranged for speed (_rk4)."""
+        import numpy
         p = self.params
         q, qd = [float(v) for v in state[Q]], [float(v) for v in state[QD]]
         thrust, torque = self._actuator_outputs(state)
         targets = ((self.thrust_cmd, THRUST, p.T_thruster), (self.torque_cmd, TORQUE, p.T_motor),
                    (measured_quantities(q, qd), SENSOR, p.T_sensor))
-        dx = np.empty(STATE_SIZE)
+        dx = numpy.empty(STATE_SIZE)
         dx[Q] = qd
         dx[QD] = self._accelerations(q, qd, self.dynamics.body_wrench(thrust), torque)
         for target, lag_slice, time_constant in targets:
@@ -378,7 +387,8 @@ class AuvmsPlantModel:
     # -- outputs ---------------------------------------------------------------------------
     def true_measured(self) -> np.ndarray:
         """The true values of the measured quantities."""
-        return np.array(self.true_measured_values())
+        import numpy
+        return numpy.array(self.true_measured_values())
 
     def true_measured_values(self) -> list[float]:
         """true_measured() as a list of Python floats."""
@@ -386,7 +396,8 @@ class AuvmsPlantModel:
 
     def measured(self) -> np.ndarray:
         """What the sensors report now: filtered quantities plus the held noise sample."""
-        return np.array(self.measured_values())
+        import numpy
+        return numpy.array(self.measured_values())
 
     def measured_values(self) -> list[float]:
         """measured() as a list of Python floats (what an FMU adapter publishes)."""
@@ -419,14 +430,27 @@ class AuvmsPlantModel:
         """Return to a snapshot(); ValueError (the model unchanged) if it does not fit."""
         sizes = {"state": STATE_SIZE, "thrust_cmd": N_THRUSTERS, "torque_cmd": N_JOINTS,
                  "noise_value": N_MEASURED}
-        arrays = {name: np.array(snapshot[name], float) for name in sizes}
+        lists = {name: [float(v) for v in snapshot[name]] for name in sizes}
         for name, size in sizes.items():
-            if arrays[name].shape != (size,):
+            if len(lists[name]) != size:
                 raise ValueError(f"plant snapshot: {name} must have {size} values, "
-                                 f"not shape {arrays[name].shape}")
+                                 f"not {len(lists[name])}")
         self.time = float(snapshot["time"])
-        self.state = arrays["state"]
-        self.thrust_cmd = arrays["thrust_cmd"].tolist()
-        self.torque_cmd = arrays["torque_cmd"].tolist()
-        self.noise.value = tuple(arrays["noise_value"].tolist())
+        self._x = lists["state"]
+        self.thrust_cmd = lists["thrust_cmd"]
+        self.torque_cmd = lists["torque_cmd"]
+        self.noise.value = tuple(lists["noise_value"])
         self.noise.sample_index = int(snapshot["noise_sample_index"])
+
+    def checkpoint(self) -> tuple:
+        """What rollback() needs to undo the steps and commands that follow: references, not
+        copies (step() and set_commands() replace these objects, they never change them)."""
+        noise = self.noise
+        return self._x, self.time, self.thrust_cmd, self.torque_cmd, noise.sample_index, \
+            noise.value
+
+    def rollback(self, checkpoint: tuple) -> None:
+        """Return to a checkpoint() (of this model)."""
+        noise = self.noise
+        self._x, self.time, self.thrust_cmd, self.torque_cmd, noise.sample_index, \
+            noise.value = checkpoint

@@ -7,7 +7,10 @@ A is given packed as its upper triangle row by row:
 """
 from __future__ import annotations
 
-import numpy as np
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # unpacked() imports numpy when called: the FMUs need none
+    import numpy as np
 
 PACKED_INDEX = ((0, 0), (0, 1), (0, 2), (0, 3), (0, 4), (1, 1), (1, 2), (1, 3), (1, 4),
                 (2, 2), (2, 3), (2, 4), (3, 3), (3, 4), (4, 4))
@@ -60,8 +63,9 @@ def multiply(a, x) -> tuple:
 
 
 def unpacked(a) -> np.ndarray:
-    """The full symmetric 5x5 array of a packed A."""
-    full = np.empty((5, 5))
+    """The full symmetric 5x5 numpy array of a packed A."""
+    import numpy
+    full = numpy.empty((5, 5))
     for value, (i, j) in zip(a, PACKED_INDEX):
         full[i, j] = full[j, i] = value
     return full

@@ -29,11 +29,12 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import NamedTuple
-
-import numpy as np
+from typing import TYPE_CHECKING, NamedTuple
 
 from .parameters import POSITIVE, ParameterError, param_field, validate_fields
+
+if TYPE_CHECKING:  # DesiredMotion.of imports numpy when called: the FMU needs none
+    import numpy as np
 
 SEGMENT_DURATION = 30.0  # s, every segment of the loop
 ARC_RATE_DEG = 3.0  # deg/s: each arc of the loop turns 90 deg in one segment
@@ -67,7 +68,9 @@ class DesiredMotion(NamedTuple):
     @classmethod
     def of(cls, values: tuple) -> "DesiredMotion":
         """From (xd, yd, vxd, vyd, axd, ayd)."""
-        return cls(np.array(values[0:2]), np.array(values[2:4]), np.array(values[4:6]))
+        import numpy
+        return cls(numpy.array(values[0:2]), numpy.array(values[2:4]),
+                   numpy.array(values[4:6]))
 
 
 @dataclass(frozen=True)
@@ -79,7 +82,8 @@ class TrajectorySettings:
     x and y from it.
     """
 
-    profile: int = param_field(int(Profile.LOOP), "", f"trajectory: {PROFILE_CHOICES}")
+    profile: int = param_field(int(Profile.LOOP), "", f"trajectory: {PROFILE_CHOICES}",
+                               limits=(int(min(Profile)), int(max(Profile))))
     circle_centre_x: float = param_field(2.0, "m", "centre of the circle (profile 2), x")
     circle_centre_y: float = param_field(0.5, "m", "centre of the circle (profile 2), y")
     circle_radius: float = param_field(0.5, "m", "radius of the circle (profile 2)", POSITIVE)
