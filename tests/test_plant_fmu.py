@@ -16,7 +16,7 @@ from auvmslib.parameters import PlantParameters
 from auvmslib.plant import AuvmsPlantModel, PlantSettings
 from fmu_helpers import RecordedFmu
 from orchestration import reference
-from orchestration.build import BUNDLED_PACKAGES
+from orchestration.build import BUNDLED_PACKAGES, rewrite_imports
 from orchestration.paths import PLANT_REFERENCE_CSV
 
 # -- the contract (docs/interfaces.md), written out so that a change of either side shows -----
@@ -122,13 +122,23 @@ def test_fmpy_validate_reports_no_problems(plant_fmu):
 
 
 def test_bundled_library_is_the_source_tree(plant_fmu):
-    """The FMU must carry the library the other tests check (in one process, pythonfmu
-    imports whichever auvmslib is loaded first, so this is not implied by them)."""
+    """The FMU must carry the library the other tests check, under the names of its build
+    (orchestration/build.py), with only the imports of the bundled packages renamed."""
     with zipfile.ZipFile(plant_fmu) as archive:
+        module = archive.read("resources/slavemodule.txt").decode().strip()
+        digest = module.rpartition("_b")[2]
+        assert module == f"AuvmsPlant_b{digest}" and len(digest) == 12
+        names = {name: f"{name}_b{digest}" for name in ("AuvmsPlant", "auvmsfmi", "auvmslib",
+                                                        "pythonfmu")}
         for package in BUNDLED_PACKAGES:
             for source in sorted(package.rglob("*.py")):
-                member = f"resources/{source.relative_to(package.parent).as_posix()}"
-                assert archive.read(member) == source.read_bytes(), member
+                relative = source.relative_to(package).as_posix()
+                member = f"resources/{names[package.name]}/{relative}"
+                assert archive.read(member).decode() == \
+                    rewrite_imports(source.read_text(), names), member
+        assert not [n for n in archive.namelist() if n.startswith(("resources/auvmslib/",
+                                                                   "resources/auvmsfmi/",
+                                                                   "resources/pythonfmu/"))]
 
 
 def test_inputs_and_outputs_are_exactly_those_of_interfaces_md(description):

@@ -8,7 +8,6 @@ real archives are checked too.
 """
 from __future__ import annotations
 
-import io
 import json
 import math
 import re
@@ -538,29 +537,6 @@ def test_bad_system_descriptions_name_the_problem(unpacked, old, new, error, mes
     _edit_ssd(unpacked, old, new)
     with pytest.raises(error, match=message):
         SspSystem(unpacked)
-
-
-def _with_member(archive: bytes, name: str, change) -> bytes:
-    """The zip `archive` with member `name` replaced by change(its bytes)."""
-    stream = io.BytesIO()
-    with zipfile.ZipFile(io.BytesIO(archive)) as source, zipfile.ZipFile(stream, "w") as target:
-        for item in source.infolist():
-            data = source.read(item)
-            target.writestr(item, change(data) if item.filename == name else data)
-    return stream.getvalue()
-
-
-def test_an_fmu_bundling_another_version_of_the_library_is_refused(stub_ssp, tmp_path):
-    """The FMUs of one process share its modules, and this process runs the checkout's
-    library: an FMU that bundles another version of it would silently run this one."""
-    other = tmp_path / "other_version.ssp"
-    other.write_bytes(_with_member(stub_ssp.read_bytes(), "resources/StubController.fmu",
-                                   lambda fmu: _with_member(fmu, "resources/auvmslib/signals.py",
-                                                            lambda code: code + b"# v2\n")))
-    with pytest.raises(SspError, match=r"component 'controller': resources/StubController.fmu "
-                                       r"bundles another version of the model library "
-                                       r"\(auvmslib/signals.py differs from .*rebuild the FMU"):
-        SspSystem(other)
 
 
 def test_a_step_size_hint_other_than_the_step_is_refused(unpacked):

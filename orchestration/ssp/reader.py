@@ -33,30 +33,9 @@ from fmpy import extract, read_model_description
 from lxml import etree
 
 from orchestration.errors import SspError, SspUnsupported
-from orchestration.paths import LIBRARY_DIR, LIBRARY_PACKAGES
 from orchestration.ssp.format import (DEFAULT_SSD, FMU_COMPONENT_TYPE, NS, OSP_ANNOTATION_TYPE,
                                       PARAMETER_SET_TYPE, base_unit, prefixed, qualified,
                                       validate_against_schema)
-
-
-def _check_bundled_library(unzip_dir: Path, what: str) -> None:
-    """Refuse an FMU that bundles another version of this project's model library.
-
-    pythonfmu appends an FMU's resources/ to sys.path, and the pythonfmu FMUs of one process
-    share its module cache; this process imports the library of this checkout (fmus/common,
-    orchestration/__init__.py), so such an FMU would silently run this checkout's library
-    with its own adapter."""
-    for package in LIBRARY_PACKAGES:
-        bundled, running = unzip_dir / "resources" / package, LIBRARY_DIR / package
-        for source in sorted(bundled.rglob("*.py")):
-            ours = running / source.relative_to(bundled)
-            if not (ours.is_file() and ours.read_bytes() == source.read_bytes()):
-                raise SspError(
-                    f"{what} bundles another version of the model library "
-                    f"({source.relative_to(bundled.parent)} differs from {ours}); this "
-                    "process runs the library of this checkout in every pythonfmu FMU: "
-                    "rebuild the FMU from this checkout, or run it in another host (FMPy, "
-                    "libcosim)")
 
 
 def _parse_xml(path: Path, what: str) -> etree._ElementTree:
@@ -249,7 +228,6 @@ class SspSystem:
             except (zipfile.BadZipFile, OSError) as error:
                 raise SspError(f"{context}: {source} is not a readable FMU: {error}") from None
         unzip_dir = extracted[fmu_file]
-        _check_bundled_library(unzip_dir, f"{context}: {source}")
         try:
             description = read_model_description(unzip_dir)
         except Exception as error:  # FMPy raises plain Exception for invalid descriptions
