@@ -42,7 +42,14 @@ START_VALUES = {
 
 def simulate(fmu: Path) -> np.ndarray:
     """The reference run of `fmu`: structured array of time and every output."""
-    result = simulate_fmu(str(fmu), start_values=START_VALUES, stop_time=STOP_TIME,
+    # Inputs go as FMPy's input signal (set from fmi2EnterInitializationMode on, as FMI 2.0
+    # allows), the rest as start values.
+    inputs = {name: value for name, value in START_VALUES.items() if "_cmd_" in name}
+    signal = np.array([(0.0, *inputs.values()), (STOP_TIME, *inputs.values())],
+                      dtype=[("time", float), *((name, float) for name in inputs)])
+    result = simulate_fmu(str(fmu), start_values={k: v for k, v in START_VALUES.items()
+                                                  if k not in inputs},
+                          input=signal, stop_time=STOP_TIME,
                           output_interval=COMMUNICATION_STEP)
     return result[::ROWS_PER_OUTPUT]
 

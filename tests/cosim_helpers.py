@@ -100,14 +100,14 @@ def _variables(instance: Instance) -> dict:
 
 
 # -- the C host -------------------------------------------------------------------------
-def compile_host(directory: Path) -> Path:
-    """Compile tests/native/fmi2_host.c with gcc into `directory`."""
-    host = directory / "fmi2_host"
+def compile_host(directory: Path, source: Path = HOST_SOURCE) -> Path:
+    """Compile a C host of tests/native/ (by default fmi2_host.c) with gcc into `directory`."""
+    host = directory / source.stem
     command = ["gcc", "-O2", "-std=gnu11", "-Wall", "-Wextra", "-Werror",
-               f"-I{_fmi2_headers()}", "-o", str(host), str(HOST_SOURCE), "-ldl"]
+               f"-I{_fmi2_headers()}", "-o", str(host), str(source), "-ldl"]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
-        raise RuntimeError(f"compiling {HOST_SOURCE} failed:\n{result.stderr}")
+        raise RuntimeError(f"compiling {source} failed:\n{result.stderr}")
     return host
 
 

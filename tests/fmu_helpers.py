@@ -28,6 +28,9 @@ STATUS_ERROR = 3
 STATUS_FATAL = 4
 
 _extracted: dict[tuple, Path] = {}
+# FMPy's logger proxy calls the logger registered last in the process, also for FMUs
+# instantiated with FMPy's default callbacks: every registered logger must outlive them.
+_registered_callbacks: list = []
 
 
 @dataclass(frozen=True)
@@ -71,7 +74,8 @@ class RecordedFmu:
                  unzip_directory: Path | None = None):
         self.messages: list[LogMessage] = []
         self.instance_name = instance_name
-        directory = unzip_directory or extracted(fmu)
+        self.fmu_path = Path(fmu)
+        self.directory = directory = unzip_directory or extracted(fmu)
         description = read_model_description(str(directory))
         self.variables = {v.name: v for v in description.modelVariables}
         self._callbacks = fmi2CallbackFunctions()  # FMPy keeps only a pointer: hold it
@@ -79,6 +83,7 @@ class RecordedFmu:
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(self._callbacks))  # formats the variadic message for Python
+        _registered_callbacks.append(self._callbacks)
         self.fmu = FMU2Slave(guid=description.guid, unzipDirectory=str(directory),
                              modelIdentifier=description.coSimulation.modelIdentifier,
                              instanceName=instance_name)

@@ -284,7 +284,9 @@ def test_non_finite_controller_inputs_give_fmi2_error(name):
             controller.set(**{name: float("inf")})
         assert failure.value.status == STATUS_ERROR
         assert controller.errors()[0].text.startswith(f"{name} = inf refused")
-        controller.set(**{name: 0.0})  # the instance still works
+        controller.fmu.reset()  # the refusal left it in state error; a reset brings it back
+        controller.initialize()
+        controller.set(**{name: 0.0})
         controller.fmu.doStep(0.0, 0.01)
 
 

@@ -34,7 +34,9 @@ def test_rollback_and_serialized_state_repeat_the_run_bit_for_bit(model):
         first = driven_run(fmu, TEN_SECONDS)
         fmu.fmu.setFMUstate(saved)
         repeated = driven_run(fmu, TEN_SECONDS)
-        if model in WITH_MEMORY:  # without the rollback, the same steps would differ
+        if model in WITH_MEMORY:  # without the history, the same steps would differ
+            fmu.fmu.reset()
+            fmu.initialize(start_time=TEN_SECONDS * H, **NON_DEFAULT_PARAMETERS[model])
             assert not np.array_equal(driven_run(fmu, TEN_SECONDS, steps=100), first[:100])
         serialized = fmu.fmu.serializeFMUstate(saved)
         fmu.fmu.freeFMUstate(saved)
@@ -66,12 +68,22 @@ def test_serialized_state_size_and_round_trip_through_fmpy():
 
 
 def refused_state_message(fmu: RecordedFmu, state) -> str:
-    """Set `state`, which must give fmi2Error; the instance must still step."""
+    """Set `state`, which must give fmi2Error and leave the instance in state error
+    (docs/fmi-behaviour.md): a step is refused there."""
     with pytest.raises(FMICallException) as refused:
         fmu.fmu.setFMUstate(state)
     assert refused.value.status == STATUS_ERROR
-    fmu.fmu.doStep(0.0, H)  # still usable
-    return fmu.errors()[-1].text
+    message = fmu.errors()[-1].text
+    with pytest.raises(FMICallException):
+        fmu.fmu.doStep(0.0, H)
+    assert "fmi2DoStep not allowed in state error" in fmu.errors()[-1].text
+    return message
+
+
+def assert_back_by_a_state_of_its_own(fmu: RecordedFmu, state) -> None:
+    """From state error, a state the instance saved itself makes it step again."""
+    fmu.fmu.setFMUstate(state)
+    fmu.fmu.doStep(0.0, H)
 
 
 def test_unreadable_and_foreign_states_are_refused_with_a_message():
@@ -79,17 +91,20 @@ def test_unreadable_and_foreign_states_are_refused_with_a_message():
             RecordedFmu(fmu_path("SmcController"), instance_name="smc") as smc:
         plant.initialize()
         smc.initialize()
+        plant_state, smc_state = plant.fmu.getFMUstate(), smc.fmu.getFMUstate()
         garbage = plant.fmu.deSerializeFMUstate(b"\xff not a state")
         assert "not readable" in refused_state_message(plant, garbage)
         plant.fmu.freeFMUstate(garbage)
-        plant_state = plant.fmu.getFMUstate()
         assert "saved by 'AuvmsPlant'" in refused_state_message(smc, plant_state)
         damaged = json.loads(plant.fmu.serializeFMUstate(plant_state))
         damaged["internal"]["state"] = damaged["internal"]["state"][:5]
         damaged_state = plant.fmu.deSerializeFMUstate(json.dumps(damaged).encode())
-        assert "does not fit" in refused_state_message(plant, damaged_state)
-        for state in (plant_state, damaged_state):
-            plant.fmu.freeFMUstate(state)
+        assert "internal.state is not a list of 26 values" in \
+            refused_state_message(plant, damaged_state)
+        assert_back_by_a_state_of_its_own(plant, plant_state)
+        assert_back_by_a_state_of_its_own(smc, smc_state)
+        for fmu, state in ((plant, plant_state), (plant, damaged_state), (smc, smc_state)):
+            fmu.fmu.freeFMUstate(state)
 
 
 def test_null_state_and_short_buffer_are_errors_not_crashes():

@@ -226,3 +226,11 @@ def test_every_fmu_bundles_only_build_unique_modules():
                             continue
                         assert not [i for i in imported if i.split(".")[0] in plain], \
                             (name, node.lineno, imported)
+
+
+def test_instantiating_leaves_sys_path_as_it_was():
+    before = list(sys.path)
+    for k in range(20):
+        with RecordedFmu(fmu_path("TaskTrajectory"), instance_name=f"path{k}") as trajectory:
+            trajectory.initialize()
+    assert sys.path == before

@@ -1,8 +1,7 @@
 """The FMUs in a pure-C FMI 2.0 host started with `env -i` and a bare PATH (no Python in the
 host, no LD_PRELOAD): each FMU and the closed loop run there and give FMPy's results; a
-refused input, and an FMU built for a Python this machine lacks, are errors with their
-message, not a crashed host. Also the compliance checks fmpy validate does not make."""
-import shutil
+refused input is an error with its message, not a crashed host (a missing Python:
+tests/test_fmu_portability.py). Also the compliance checks fmpy validate does not make."""
 import zipfile
 
 import numpy as np
@@ -11,9 +10,8 @@ from fmpy import read_model_description
 
 from cosim_helpers import CONTROLLER_STARTS, PLANT_STARTS, CoSimulation, Instance, \
     closed_loop, run_c_host, run_fmpy
-from fmu_helpers import extracted
 from auvmslib.interface import CONTROLLERS as REGISTRY, MODELS
-from orchestration.build import RUNTIME_NOTE, compile_shim, python_runtime
+from orchestration.build import RUNTIME_NOTE, python_runtime
 from orchestration.paths import fmu_path
 
 CONTROLLERS = tuple(c.model.name for c in REGISTRY.values())
@@ -72,21 +70,6 @@ def test_refused_parameter_in_the_c_host_is_an_error_with_its_message(c_host, tm
     assert process.returncode == 1  # the host's own exit after fmi2Error, not a crash
     assert "m_v = -1.0 refused" in process.stderr
     assert "fmi2SetReal of fmu returned status 3" in process.stderr
-
-
-@pytest.mark.parametrize("missing", ["program", "libpython"])
-def test_fmu_built_for_a_python_this_machine_lacks_is_an_error_not_a_crash(c_host, tmp_path,
-                                                                            missing):
-    copy = tmp_path / "AuvmsPlant"
-    shutil.copytree(extracted(fmu_path("AuvmsPlant")), copy)
-    compile_shim(copy / "binaries" / "linux64" / "AuvmsPlant.so",
-                 {**python_runtime(), missing: f"/nonexistent/{missing}"})
-    simulation = CoSimulation([Instance("fmu", "AuvmsPlant", unzipped=copy)], steps=1)
-    process = run_c_host(c_host, simulation, tmp_path, check=False)
-    assert process.returncode == 1  # the host's own exit, not Python's abort
-    assert f"/nonexistent/{missing}" in process.stderr
-    assert "rebuild the FMUs on this machine" in process.stderr
-    assert "fmi2Instantiate of fmu" in process.stderr
 
 
 # -- compliance (fmpy validate itself: each FMU's own test module) ------------------------

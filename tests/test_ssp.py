@@ -51,17 +51,13 @@ class StubTrajectory(AuvmsSlave):
         for spec in signal_variables(TRAJECTORY_OUTPUTS, "output"):
             self.declare(spec)
         self.declare(parameter_variable("profile", 1))
-        self.start = 0.0
-    def setup_experiment(self, start_time, stop_time, tolerance):
-        self.start = start_time
-    def exit_initialization_mode(self):
-        self._publish(self.start)
+    def initial_outputs(self):
+        return self._motion(self.start_time)
     def step(self, t, h):
-        self._publish(t + h)
-    def _publish(self, t):
-        v = self.values
-        v["xd"], v["vxd"], v["axd"] = 2.5 + 0.05 * t, 0.05, 0.0
-        v["yd"], v["vyd"], v["ayd"] = 0.5 + 0.1 * math.sin(t), 0.1 * math.cos(t), -0.1 * math.sin(t)
+        return self._motion(t + h)
+    def _motion(self, t):  # (xd, yd, vxd, vyd, axd, ayd)
+        return (2.5 + 0.05 * t, 0.5 + 0.1 * math.sin(t), 0.05, 0.1 * math.cos(t), 0.0,
+                -0.1 * math.sin(t))
 '''
 
 STUB_CONTROLLER = '''
@@ -79,21 +75,22 @@ class StubController(AuvmsSlave):
                      parameter_variable("kp", 40.0, "N/m"),
                      parameter_variable("fail_from", 1e9, "s")):
             self.declare(spec)
-    def exit_initialization_mode(self):
-        self._control()
+    def initial_outputs(self):
+        return self._control()
     def step(self, t, h):
         if t >= self.values["fail_from"]:
             self.fail(f"stand-in failure requested from t = {self.values['fail_from']}")
-        self._control()
+        return self._control()
     def _control(self):
         v = self.values
-        v["ee_x_m"], v["ee_y_m"] = v["x_m"] + 0.933, v["y_m"] + 0.65
-        v["fx_task"] = v["model_scale"] * (v["kp"] * (v["xd"] - v["ee_x_m"]) - 60 * v["u_m"])
-        v["fy_task"] = v["model_scale"] * (v["kp"] * (v["yd"] - v["ee_y_m"]) - 60 * v["v_m"])
-        for i in (1, 2):
-            v[f"thrust_cmd_{i}"] = v["fx_task"] / 2
-            v[f"thrust_cmd_{i + 2}"] = v["fy_task"] / 2
-            v[f"tau_cmd_{i}"] = -0.5 * v[f"dq{i}_m"]
+        ee_x, ee_y = v["x_m"] + 0.933, v["y_m"] + 0.65
+        fx = v["model_scale"] * (v["kp"] * (v["xd"] - ee_x) - 60 * v["u_m"])
+        fy = v["model_scale"] * (v["kp"] * (v["yd"] - ee_y) - 60 * v["v_m"])
+        outputs = {"thrust_cmd_1": fx / 2, "thrust_cmd_2": fx / 2, "thrust_cmd_3": fy / 2,
+                   "thrust_cmd_4": fy / 2, "tau_cmd_1": -0.5 * v["dq1_m"],
+                   "tau_cmd_2": -0.5 * v["dq2_m"], "fx_task": fx, "fy_task": fy,
+                   "ee_x_m": ee_x, "ee_y_m": ee_y}
+        return tuple(outputs.get(name, 0.0) for name in self.output_names)
 '''
 
 
@@ -364,6 +361,8 @@ def test_parameter_sets_and_overrides_reach_the_fmus(stub_ssp, stub_fmus):
                       modelIdentifier="AuvmsPlant", instanceName="readback")
     slave.instantiate()
     slave.setReal([reference["current_x"]], [values["plant.current_x"]])
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()  # values can be read from here on (FMI 2.0)
     assert slave.getReal([reference["current_x"]]) == [0.2]
     slave.freeInstance()
 

@@ -247,7 +247,7 @@ def test_fmu_circle_from_a_later_start_time(fmu):
 
 
 @pytest.mark.parametrize("start_values, message", [
-    ({"profile": 7}, "profile = 7 is invalid"),
+    ({"profile": 7}, "profile = 7 refused: it must be in 1..3"),
     ({"circle_radius": 0.0}, "circle_radius = 0.0 refused: it must be a finite number > 0"),
     ({"circle_period": -1.0}, "circle_period = -1.0 refused"),
 ])

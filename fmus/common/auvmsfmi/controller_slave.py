@@ -13,42 +13,40 @@ from operator import itemgetter
 from auvmsfmi.slave import AuvmsSlave
 from auvmslib import factories
 from auvmslib.controllers import TaskController
-from auvmslib.signals import CONTROLLER_OUTPUTS, PLANT_MEASURED, TRAJECTORY_OUTPUTS, names
+from auvmslib.signals import PLANT_MEASURED, TRAJECTORY_OUTPUTS, names
 
 # The inputs as tuples, read from self.values.
 DESIRED_VALUES = itemgetter(*names(TRAJECTORY_OUTPUTS))
 MEASURED_VALUES = itemgetter(*names(PLANT_MEASURED))
-OUTPUT_NAMES = names(CONTROLLER_OUTPUTS)
 
 
 class TaskControllerSlave(AuvmsSlave):
-    """Task-space controller FMU: trajectory and measured plant state in, commands out."""
+    """Task-space controller FMU: trajectory and measured plant state in, commands out.
+    Before the first step the outputs are 0 (docs/interfaces.md: the commands of a step are
+    published at its end)."""
 
     def __init__(self, key: str, **kwargs):
         super().__init__(**kwargs)
         self.key = key
-        self.controller = None
 
-    def _controller_from_parameters(self) -> TaskController:
+    def make_model(self) -> TaskController:
         return self.from_parameters(factories.controller, self.key)
-
-    def exit_initialization_mode(self):
-        self.controller = self._controller_from_parameters()
-
-    def internal_state(self):
-        if self.controller is None:
-            return None
-        return self.controller.get_state()
-
-    def restore_internal_state(self, state):
-        controller = None
-        if state is not None:
-            controller = self._controller_from_parameters()
-            controller.set_state(state)
-        self.controller = controller
 
     def step(self, current_time, step_size):
         v = self.values
-        out = self.controller.step(DESIRED_VALUES(v), MEASURED_VALUES(v), step_size)
-        v.update(zip(OUTPUT_NAMES, (*out.thrust, *out.torque, *out.task_force,
-                                    *out.ee_measured, *out.dist_est)))
+        out = self.model.step(DESIRED_VALUES(v), MEASURED_VALUES(v), step_size)
+        return (*out.thrust, *out.torque, *out.task_force, *out.ee_measured, *out.dist_est)
+
+    def checkpoint(self):
+        return self.model.checkpoint()
+
+    def rollback(self, token):
+        self.model.rollback(token)
+
+    def internal_state(self):
+        return self.model.get_state()
+
+    def restore_internal_state(self, state):
+        controller = self.make_model()
+        controller.set_state(state)
+        self.model = controller
