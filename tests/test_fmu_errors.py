@@ -220,6 +220,18 @@ def test_missing_pythonfmu_binary_fails_instantiate_naming_the_path(plant_fmu, t
                            str(backend), "No such file")
 
 
+def test_missing_adapter_module_fails_instantiate_not_the_host(plant_fmu, tmp_path):
+    """pythonfmu would call a class it could not find (a crash): the shim checks first."""
+    copy = tmp_path / "AuvmsPlant"
+    shutil.copytree(extracted(plant_fmu), copy)
+    module = (copy / "resources" / "slavemodule.txt").read_text().strip()
+    (copy / "resources" / f"{module}.py").unlink()
+    with pytest.raises(InstantiationFailed) as failure:
+        RecordedFmu(plant_fmu, instance_name="plant", unzip_directory=copy)
+    assert_one_clean_error(failure.value.messages, "is an incomplete resources folder",
+                           "slavemodule.txt")
+
+
 SURVIVAL_SCRIPT = """
 import math, sys
 sys.path[:0] = {paths!r}

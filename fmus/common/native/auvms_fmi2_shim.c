@@ -830,6 +830,13 @@ static int check_instantiation(Instance *inst, fmi2Type fmuType, fmi2String fmuG
                   "0.7.0 reads wrongly: move the FMU to another folder";
     if (problem[0] == '\0' && read_line(resources, MODULE_FILE, line, sizeof line) != 0)
         problem = "is not the resources folder of a pythonfmu FMU (it has no " MODULE_FILE ")";
+    char module[PATH_MAX];
+    /* pythonfmu would call a NULL class (a crash) if the module's file were missing. */
+    if (problem[0] == '\0' && ((size_t)snprintf(module, sizeof module, "%s/%s.py", resources,
+                                                 line) >= sizeof module
+                                || access(module, R_OK) != 0))
+        problem = "is an incomplete resources folder (the adapter module that " MODULE_FILE
+                  " names is missing)";
     if (problem[0] != '\0') {
         shim_log(inst, fmi2Error, "fmi2Instantiate: the resource location '%s' %s", location,
                  problem);
