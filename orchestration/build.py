@@ -17,7 +17,8 @@ After pythonfmu has built an FMU, _install_shim makes it the project's:
   of the bundle (the files in resources/, the shim, the Python runtime), imports rewritten
   and checked. The FMUs of one process share one module cache; so each build runs its own
   code. The modelName, modelIdentifier and class name stay; the GUID is derived from D and
-  written into resources/guid.txt, which the shim compares with fmuGUID.
+  written into resources/guid.txt, which the shim compares with fmuGUID. Each module's
+  bytecode ships beside it (_bytecode), so that no host compiles the bundle again.
 
 The FMUs run on the Python that builds them: the shim records this interpreter and its
 libpython (python_runtime()) for hosts that are not Python processes, and looks for another
@@ -32,6 +33,7 @@ import hashlib
 import importlib.metadata
 import importlib.util
 import json
+import marshal
 import os
 import re
 import subprocess
@@ -209,6 +211,8 @@ def _install_shim(fmu: Path, shim: Path) -> None:
                 data = (names[data.decode().strip()] + "\n").encode()
             elif name.startswith(RESOURCES):
                 name, data = _renamed_module(name, data, names)
+                if name.endswith(".py"):
+                    target.writestr(*_bytecode(name, data))
             target.writestr(_renamed(entry, name), data)
         target.write(shim, binary)
         target.writestr(GUID_FILE, guid + "\n")
@@ -270,6 +274,20 @@ def rewrite_imports(source: str, names: dict[str, str], where: str = "<source>")
                                    "rewritten to the build-unique name: write it as one "
                                    "`import x` or `from x import ...` per line")
     return rewritten
+
+
+def _bytecode(name: str, source: bytes) -> tuple[str, bytes]:
+    """The compiled module of the FMU entry `name` (a .py file with `source`): a .pyc that
+    Python validates by the source's hash (PEP 552), so that it holds wherever the FMU is
+    unpacked (unpacking sets no reliable times), for this Python version (its cache tag).
+    Without it every process would compile each FMU's bundle again (about 0.4 s)."""
+    folder, _, file = name.rpartition("/")
+    code = compile(source, name, "exec", dont_inherit=True)
+    flags = 0b11  # hash-based, checked against the source
+    header = importlib.util.MAGIC_NUMBER + flags.to_bytes(4, "little") + \
+        importlib.util.source_hash(source)
+    return (f"{folder}/__pycache__/{file[:-3]}.{sys.implementation.cache_tag}.pyc",
+            header + marshal.dumps(code))
 
 
 def _renamed(entry: zipfile.ZipInfo, name: str) -> zipfile.ZipInfo:

@@ -4,6 +4,7 @@ FMPy; fmi2Reset returns an instance to its initial state. Builds do not share mo
 builds of an FMU in one process (FMPy, the SSP master) each run their own bundled code, under
 the names of their build (orchestration/build.py)."""
 import ast
+import importlib.util
 import json
 import shutil
 import subprocess
@@ -217,6 +218,12 @@ def test_every_fmu_bundles_only_build_unique_modules():
             plain = ("auvmslib", "auvmsfmi", "pythonfmu", model)
             for name in archive.namelist():
                 if name.startswith("resources/") and name.endswith(".py"):
+                    # its bytecode ships beside it, valid by the source's hash (PEP 552)
+                    folder, _, file = name.rpartition("/")
+                    pyc = archive.read(f"{folder}/__pycache__/{file[:-3]}."
+                                       f"{sys.implementation.cache_tag}.pyc")
+                    assert pyc[:4] == importlib.util.MAGIC_NUMBER and pyc[4] == 0b11
+                    assert pyc[8:16] == importlib.util.source_hash(archive.read(name)), name
                     for node in ast.walk(ast.parse(archive.read(name))):
                         if isinstance(node, ast.Import):
                             imported = [a.name for a in node.names]
