@@ -71,29 +71,31 @@ void packed_mass(const double rows[ARM_ROWS], double h1, double h2, const double
 {
     const double c0 = rows[0], s0 = rows[1], c1 = rows[2], s1 = rows[3];
     const double c2 = rows[4], s2 = rows[5];
-    const double a_1 = rows[6], b_1 = rows[7], a_2 = rows[8], a2 = rows[9];
-    const double b_2 = rows[10], b2 = rows[11];
-    const double mu0 = masses[0], mv0 = masses[1], mw0 = masses[2];
-    const double mu1 = masses[3], mv1 = masses[4], mw1 = masses[5];
-    const double mu2 = masses[6], mv2 = masses[7], mw2 = masses[8];
+    const double u1_psi = rows[6], v1_psi = rows[7], u2_psi = rows[8], u2_q1 = rows[9];
+    const double v2_psi = rows[10], v2_q1 = rows[11];
+    const double mu0 = masses[0], mv0 = masses[1], mr0 = masses[2];
+    const double mu1 = masses[3], mv1 = masses[4], mr1 = masses[5];
+    const double mu2 = masses[6], mv2 = masses[7], mr2 = masses[8];
     mass[0] = mu0 * c0 * c0 + mv0 * s0 * s0 + mu1 * c1 * c1 + mv1 * s1 * s1
               + mu2 * c2 * c2 + mv2 * s2 * s2;
     mass[1] = (mu0 - mv0) * c0 * s0 + (mu1 - mv1) * c1 * s1 + (mu2 - mv2) * c2 * s2;
-    mass[2] = mu1 * c1 * a_1 - mv1 * s1 * b_1 + mu2 * c2 * a_2 - mv2 * s2 * b_2;
-    mass[3] = -mv1 * s1 * h1 + mu2 * c2 * a2 - mv2 * s2 * b2;
+    mass[2] = mu1 * c1 * u1_psi - mv1 * s1 * v1_psi + mu2 * c2 * u2_psi
+              - mv2 * s2 * v2_psi;
+    mass[3] = -mv1 * s1 * h1 + mu2 * c2 * u2_q1 - mv2 * s2 * v2_q1;
     mass[4] = -mv2 * s2 * h2;
     mass[5] = mu0 * s0 * s0 + mv0 * c0 * c0 + mu1 * s1 * s1 + mv1 * c1 * c1
               + mu2 * s2 * s2 + mv2 * c2 * c2;
-    mass[6] = mu1 * s1 * a_1 + mv1 * c1 * b_1 + mu2 * s2 * a_2 + mv2 * c2 * b_2;
-    mass[7] = mv1 * c1 * h1 + mu2 * s2 * a2 + mv2 * c2 * b2;
+    mass[6] = mu1 * s1 * u1_psi + mv1 * c1 * v1_psi + mu2 * s2 * u2_psi
+              + mv2 * c2 * v2_psi;
+    mass[7] = mv1 * c1 * h1 + mu2 * s2 * u2_q1 + mv2 * c2 * v2_q1;
     mass[8] = mv2 * c2 * h2;
-    mass[9] = mw0 + mu1 * a_1 * a_1 + mv1 * b_1 * b_1 + mw1 + mu2 * a_2 * a_2
-              + mv2 * b_2 * b_2 + mw2;
-    mass[10] = mv1 * b_1 * h1 + mw1 + mu2 * a_2 * a2 + mv2 * b_2 * b2 + mw2;
-    mass[11] = mv2 * b_2 * h2 + mw2;
-    mass[12] = mv1 * h1 * h1 + mw1 + mu2 * a2 * a2 + mv2 * b2 * b2 + mw2;
-    mass[13] = mv2 * b2 * h2 + mw2;
-    mass[14] = mv2 * h2 * h2 + mw2;
+    mass[9] = mr0 + mu1 * u1_psi * u1_psi + mv1 * v1_psi * v1_psi + mr1
+              + mu2 * u2_psi * u2_psi + mv2 * v2_psi * v2_psi + mr2;
+    mass[10] = mv1 * v1_psi * h1 + mr1 + mu2 * u2_psi * u2_q1 + mv2 * v2_psi * v2_q1 + mr2;
+    mass[11] = mv2 * v2_psi * h2 + mr2;
+    mass[12] = mv1 * h1 * h1 + mr1 + mu2 * u2_q1 * u2_q1 + mv2 * v2_q1 * v2_q1 + mr2;
+    mass[13] = mv2 * v2_q1 * h2 + mr2;
+    mass[14] = mv2 * h2 * h2 + mr2;
 }
 
 double quadratic_form(const double packed[SPD5_PACKED], const double x[5])
@@ -111,26 +113,26 @@ double quadratic_form(const double packed[SPD5_PACKED], const double x[5])
 
 /* _gauss_piece: two-point Gauss-Legendre integrals of v_n |v_n| and sigma v_n |v_n| over
    [lo, hi]. */
-static void gauss_piece(double v, double w, double lo, double hi, double *force,
+static void gauss_piece(double v, double r, double lo, double hi, double *force,
                         double *moment)
 {
     const double mid = 0.5 * (lo + hi), rad = 0.5 * (hi - lo);
     const double sigma_1 = mid - rad * GAUSS2, sigma_2 = mid + rad * GAUSS2;
-    const double vn_1 = v + w * sigma_1, vn_2 = v + w * sigma_2;
+    const double vn_1 = v + r * sigma_1, vn_2 = v + r * sigma_2;
     const double density_1 = rad * vn_1 * fabs(vn_1), density_2 = rad * vn_2 * fabs(vn_2);
     *force = density_1 + density_2;
     *moment = sigma_1 * density_1 + sigma_2 * density_2;
 }
 
-void cross_flow_drag(double v, double w, double half, double coeff, double *force,
+void cross_flow_drag(double v, double r, double half, double coeff, double *force,
                      double *moment)
 {
-    if (w != 0.0) {
-        const double root = -v / w;  /* where v_n changes sign */
+    if (r != 0.0) {
+        const double root = -v / r;  /* where v_n changes sign */
         if (-half < root && root < half) {
             double force_lo, moment_lo, force_hi, moment_hi;
-            gauss_piece(v, w, -half, root, &force_lo, &moment_lo);
-            gauss_piece(v, w, root, half, &force_hi, &moment_hi);
+            gauss_piece(v, r, -half, root, &force_lo, &moment_lo);
+            gauss_piece(v, r, root, half, &force_hi, &moment_hi);
             *force = coeff * (force_lo + force_hi);
             *moment = coeff * (moment_lo + moment_hi);
             return;
@@ -139,7 +141,7 @@ void cross_flow_drag(double v, double w, double half, double coeff, double *forc
     {
         /* One piece, symmetric about the centre (the common case, written out). */
         const double sigma = half * GAUSS2;
-        const double vn_1 = v - w * sigma, vn_2 = v + w * sigma;
+        const double vn_1 = v - r * sigma, vn_2 = v + r * sigma;
         const double density_1 = half * vn_1 * fabs(vn_1);
         const double density_2 = half * vn_2 * fabs(vn_2);
         *force = coeff * (density_1 + density_2);
@@ -154,65 +156,70 @@ void dynamics_terms(const AuvmsDynamics *d, const double q[5], const double qd[5
     double rows[ARM_ROWS];
     const double *m = d->m_total;
     const double h1 = d->geometry[2], h2 = d->geometry[3];
-    double c0, s0, c1, s1, c2, s2, a_1, b_1, a_2, a2, b_2, b2, bd1, bc1, bd2, bc2, l1c2, l1s2;
+    double c0, s0, c1, s1, c2, s2, u1_psi, v1_psi, u2_psi, u2_q1, v2_psi, v2_q1;
+    double bd1, bc1, bd2, bc2, l1c2, l1s2;
     double mu0, mv0, mu1, mv1, mu2, mv2;
-    double xd, yd, w0, dq1, dq2, w1, w2, u0, v0, u1, v1, u2, v2;
-    double w00, w11, a1u, a1v, a2u, a2v, f0, f1, f2, f3, f4, f5, f6, f7, f8;
+    double xd, yd, r0, dq1, dq2, r1, r2, u0, v0, u1, v1, u2, v2;
+    double r00, r11, au1, av1, au2, av2, fu0, fv0, fr0, fu1, fv1, fr1, fu2, fv2, fr2;
     arm_rows(d->geometry, q[2], q[3], q[4], rows);
     c0 = rows[0]; s0 = rows[1]; c1 = rows[2]; s1 = rows[3]; c2 = rows[4]; s2 = rows[5];
-    a_1 = rows[6]; b_1 = rows[7]; a_2 = rows[8]; a2 = rows[9]; b_2 = rows[10]; b2 = rows[11];
+    u1_psi = rows[6]; v1_psi = rows[7];
+    u2_psi = rows[8]; u2_q1 = rows[9]; v2_psi = rows[10]; v2_q1 = rows[11];
     bd1 = rows[12]; bc1 = rows[13]; bd2 = rows[14]; bc2 = rows[15];
     l1c2 = rows[16]; l1s2 = rows[17];
     packed_mass(rows, h1, h2, m, mass);
     mu0 = m[0]; mv0 = m[1]; mu1 = m[3]; mv1 = m[4]; mu2 = m[6]; mv2 = m[7];
     /* nu = J qd_r, row by row (arm_rows). */
-    xd = qd[0]; yd = qd[1]; w0 = qd[2]; dq1 = qd[3]; dq2 = qd[4];
+    xd = qd[0]; yd = qd[1]; r0 = qd[2]; dq1 = qd[3]; dq2 = qd[4];
     if (d->hydrodynamics) {
         xd = xd - current[0];
         yd = yd - current[1];
     }
-    w1 = w0 + dq1;
-    w2 = w1 + dq2;
+    r1 = r0 + dq1;
+    r2 = r1 + dq2;
     u0 = c0 * xd + s0 * yd;
     v0 = -s0 * xd + c0 * yd;
-    u1 = c1 * xd + s1 * yd + a_1 * w0;
-    v1 = -s1 * xd + c1 * yd + b_1 * w0 + h1 * dq1;
-    u2 = c2 * xd + s2 * yd + a_2 * w0 + a2 * dq1;
-    v2 = -s2 * xd + c2 * yd + b_2 * w0 + b2 * dq1 + h2 * dq2;
+    u1 = c1 * xd + s1 * yd + u1_psi * r0;
+    v1 = -s1 * xd + c1 * yd + v1_psi * r0 + h1 * dq1;
+    u2 = c2 * xd + s2 * yd + u2_psi * r0 + u2_q1 * dq1;
+    v2 = -s2 * xd + c2 * yd + v2_psi * r0 + v2_q1 * dq1 + h2 * dq2;
     /* Centripetal acceleration of each link's centre at qdd = 0 in its own frame. */
-    w00 = w0 * w0;
-    w11 = w1 * w1;
-    a1u = -(w00 * bd1 + w11 * h1);
-    a1v = w00 * bc1;
-    a2u = -(w00 * bd2 + w11 * l1c2 + w2 * w2 * h2);
-    a2v = w00 * bc2 + w11 * l1s2;
-    f0 = (mu0 - mv0) * v0 * w0;
-    f1 = (mu0 - mv0) * u0 * w0;
-    f2 = (mv0 - mu0) * u0 * v0;
-    f3 = mu1 * a1u + (mu1 - mv1) * v1 * w1;
-    f4 = mv1 * a1v + (mu1 - mv1) * u1 * w1;
-    f5 = (mv1 - mu1) * u1 * v1;
-    f6 = mu2 * a2u + (mu2 - mv2) * v2 * w2;
-    f7 = mv2 * a2v + (mu2 - mv2) * u2 * w2;
-    f8 = (mv2 - mu2) * u2 * v2;
+    r00 = r0 * r0;
+    r11 = r1 * r1;
+    au1 = -(r00 * bd1 + r11 * h1);
+    av1 = r00 * bc1;
+    au2 = -(r00 * bd2 + r11 * l1c2 + r2 * r2 * h2);
+    av2 = r00 * bc2 + r11 * l1s2;
+    fu0 = (mu0 - mv0) * v0 * r0;
+    fv0 = (mu0 - mv0) * u0 * r0;
+    fr0 = (mv0 - mu0) * u0 * v0;
+    fu1 = mu1 * au1 + (mu1 - mv1) * v1 * r1;
+    fv1 = mv1 * av1 + (mu1 - mv1) * u1 * r1;
+    fr1 = (mv1 - mu1) * u1 * v1;
+    fu2 = mu2 * au2 + (mu2 - mv2) * v2 * r2;
+    fv2 = mv2 * av2 + (mu2 - mv2) * u2 * r2;
+    fr2 = (mv2 - mu2) * u2 * v2;
     if (include_damping && d->hydrodynamics) {
-        const double *k = d->damping;
+        const double x_u = d->damping[0], x_uu = d->damping[1], y_v = d->damping[2];
+        const double y_vv = d->damping[3], n_r = d->damping[4], n_rr = d->damping[5];
+        const double half1 = d->damping[6], coeff1 = d->damping[7];
+        const double half2 = d->damping[8], coeff2 = d->damping[9];
         double force, moment;
-        f0 -= (k[0] + k[1] * fabs(u0)) * u0;
-        f1 -= (k[2] + k[3] * fabs(v0)) * v0;
-        f2 -= (k[4] + k[5] * fabs(w0)) * w0;
-        cross_flow_drag(v1, w1, k[6], k[7], &force, &moment);
-        f4 = f4 + force;
-        f5 = f5 + moment;
-        cross_flow_drag(v2, w2, k[8], k[9], &force, &moment);
-        f7 = f7 + force;
-        f8 = f8 + moment;
+        fu0 -= (x_u + x_uu * fabs(u0)) * u0;
+        fv0 -= (y_v + y_vv * fabs(v0)) * v0;
+        fr0 -= (n_r + n_rr * fabs(r0)) * r0;
+        cross_flow_drag(v1, r1, half1, coeff1, &force, &moment);
+        fv1 = fv1 + force;
+        fr1 = fr1 + moment;
+        cross_flow_drag(v2, r2, half2, coeff2, &force, &moment);
+        fv2 = fv2 + force;
+        fr2 = fr2 + moment;
     }
-    bias[0] = c0 * f0 - s0 * f1 + c1 * f3 - s1 * f4 + c2 * f6 - s2 * f7;
-    bias[1] = s0 * f0 + c0 * f1 + s1 * f3 + c1 * f4 + s2 * f6 + c2 * f7;
-    bias[2] = f2 + a_1 * f3 + b_1 * f4 + f5 + a_2 * f6 + b_2 * f7 + f8;
-    bias[3] = h1 * f4 + f5 + a2 * f6 + b2 * f7 + f8;
-    bias[4] = h2 * f7 + f8;
+    bias[0] = c0 * fu0 - s0 * fv0 + c1 * fu1 - s1 * fv1 + c2 * fu2 - s2 * fv2;
+    bias[1] = s0 * fu0 + c0 * fv0 + s1 * fu1 + c1 * fv1 + s2 * fu2 + c2 * fv2;
+    bias[2] = fr0 + u1_psi * fu1 + v1_psi * fv1 + fr1 + u2_psi * fu2 + v2_psi * fv2 + fr2;
+    bias[3] = h1 * fv1 + fr1 + u2_q1 * fu2 + v2_q1 * fv2 + fr2;
+    bias[4] = h2 * fv2 + fr2;
 }
 
 void dynamics_accelerations(const AuvmsDynamics *d, const double q[5], const double qd[5],
@@ -230,10 +237,10 @@ void dynamics_body_wrench(const AuvmsDynamics *d, const double thrust[N_THRUSTER
                           double wrench[3])
 {
     const double ty = d->params.thruster_y, tx = d->params.thruster_x;
-    const double f1 = thrust[0], f2 = thrust[1], f3 = thrust[2], f4 = thrust[3];
-    wrench[0] = f1 + f2;
-    wrench[1] = f3 + f4;
-    wrench[2] = -ty * f1 + ty * f2 + tx * f3 - tx * f4;
+    const double fv0 = thrust[0], fr0 = thrust[1], fu1 = thrust[2], fv1 = thrust[3];
+    wrench[0] = fv0 + fr0;
+    wrench[1] = fu1 + fv1;
+    wrench[2] = -ty * fv0 + ty * fr0 + tx * fu1 - tx * fv1;
 }
 
 void dynamics_relative_velocity(const AuvmsDynamics *d, const double qd[5],
@@ -270,19 +277,19 @@ void end_effector_kinematics(const PlantParameters *p, const double q[5], const 
     const double link1_x = l1 * cos(theta1), link1_y = l1 * sin(theta1);
     const double link2_x = l2 * cos(theta2), link2_y = l2 * sin(theta2);
     const double tip_x = base_x + link1_x + link2_x, tip_y = base_y + link1_y + link2_y;
-    const double xd = qd[0], yd = qd[1], w0 = qd[2], dq1 = qd[3], dq2 = qd[4];
-    const double w1 = w0 + dq1;
-    const double w2 = w1 + dq2;
+    const double xd = qd[0], yd = qd[1], r0 = qd[2], dq1 = qd[3], dq2 = qd[4];
+    const double r1 = r0 + dq1;
+    const double r2 = r1 + dq2;
     double *row_x = out->row_x, *row_y = out->row_y;
     /* Column k of a revolute coordinate: S (tip - pivot), S = [[0, -1], [1, 0]]. */
     row_x[0] = 1.0; row_x[1] = 0.0; row_x[2] = -tip_y; row_x[3] = -(link1_y + link2_y);
     row_x[4] = -link2_y;
     row_y[0] = 0.0; row_y[1] = 1.0; row_y[2] = tip_x; row_y[3] = link1_x + link2_x;
     row_y[4] = link2_x;
-    out->velocity[0] = xd + row_x[2] * w0 + row_x[3] * dq1 + row_x[4] * dq2;
-    out->velocity[1] = yd + row_y[2] * w0 + row_y[3] * dq1 + row_y[4] * dq2;
-    out->jdot_qd[0] = -(w0 * w0 * base_x + w1 * w1 * link1_x + w2 * w2 * link2_x);
-    out->jdot_qd[1] = -(w0 * w0 * base_y + w1 * w1 * link1_y + w2 * w2 * link2_y);
+    out->velocity[0] = xd + row_x[2] * r0 + row_x[3] * dq1 + row_x[4] * dq2;
+    out->velocity[1] = yd + row_y[2] * r0 + row_y[3] * dq1 + row_y[4] * dq2;
+    out->jdot_qd[0] = -(r0 * r0 * base_x + r1 * r1 * link1_x + r2 * r2 * link2_x);
+    out->jdot_qd[1] = -(r0 * r0 * base_y + r1 * r1 * link1_y + r2 * r2 * link2_y);
     out->position[0] = q[0] + tip_x;
     out->position[1] = q[1] + tip_y;
 }

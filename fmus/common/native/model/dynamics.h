@@ -41,8 +41,8 @@ void packed_mass(const double rows[ARM_ROWS], double h1, double h2, const double
 double quadratic_form(const double packed[SPD5_PACKED], const double x[5]);
 
 /* cross_flow_drag: strip-theory drag (force, moment about the centre) of a link with normal
-   velocity v + w sigma, sigma in [-half, half]. */
-void cross_flow_drag(double v, double w, double half, double coeff, double *force,
+   velocity v + r sigma (r its yaw rate), sigma in [-half, half]. */
+void cross_flow_drag(double v, double r, double half, double coeff, double *force,
                      double *moment);
 
 /* AuvmsDynamics.terms: M(q) packed and n(q, qd_r) = C qd_r + D qd_r + g (without D if
