@@ -34,8 +34,13 @@ def model_directories() -> list[Path]:
                     if (p / "native").is_dir())]
 
 
+# Each FMU's adapter to the FMI glue (orchestration/native_build.py compiles it into the FMU).
+ADAPTER = "model.c"
+
+
 def model_sources() -> list[Path]:
-    return [source for directory in model_directories() for source in sorted(directory.glob("*.c"))]
+    return [source for directory in model_directories() for source in sorted(directory.glob("*.c"))
+            if source.name != ADAPTER]
 
 
 class CompilerMissing(RuntimeError):
@@ -82,7 +87,7 @@ def same_float(a: float, b: float) -> bool:
 _D = ctypes.c_double
 _P = ctypes.c_void_p
 _DP = ctypes.POINTER(ctypes.c_double)
-_MESSAGE = 256  # AUVMS_MESSAGE_SIZE
+_MESSAGE = 512  # AUVMS_MESSAGE_SIZE
 LAWS = ("rsiflc", "cflc", "smc", "pid")  # model_api.c's LAW_* order
 CLOSED_LOOP_COLUMNS = (("desired", 6), ("measured", 10), ("true", 10), ("ee", 2), ("ee_v", 2),
                        ("ee_m", 2), ("thrust", 4), ("torque", 2), ("task_force", 2),

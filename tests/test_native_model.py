@@ -15,6 +15,7 @@ import math
 import random
 import shutil
 import subprocess
+import time
 from dataclasses import fields, replace
 
 import numpy as np
@@ -65,7 +66,8 @@ def python_plant(params=PARAMS, settings=PlantSettings()) -> AuvmsPlantModel:
 def random_parameters(rng: random.Random) -> PlantParameters:
     """The default vehicle with every parameter changed by up to 30 %, some coefficients and
     lags switched off."""
-    changes = {f.name: getattr(PARAMS, f.name) * rng.uniform(0.7, 1.3) for f in fields(PARAMS)}
+    changes = {f.name: getattr(PARAMS, f.name) * rng.uniform(0.7, 1.3) for f in fields(PARAMS)
+               if f.type == "float"}
     for name in ("Ca1", "Cd2", "thruster_x", "T_thruster", "T_motor", "T_sensor"):
         if rng.random() < 0.2:
             changes[name] = 0.0
@@ -110,7 +112,9 @@ def test_generated_defaults_are_the_dataclass_defaults(native):
 
     class Field(ctypes.Structure):  # fmus/common/native/model/fields.h
         _fields_ = [("name", ctypes.c_char_p), ("kind", ctypes.c_int),
-                    ("offset", ctypes.c_size_t), ("requirement", ctypes.c_int)]
+                    ("offset", ctypes.c_size_t), ("requirement", ctypes.c_int),
+                    ("has_range", ctypes.c_int), ("minimum", ctypes.c_int),
+                    ("maximum", ctypes.c_int)]
 
     from orchestration.native_codegen import REQUIREMENTS, SETTINGS_CLASSES, upper_snake
     kinds = {"float": 0, "int": 1, "bool": 2}
@@ -125,6 +129,9 @@ def test_generated_defaults_are_the_dataclass_defaults(native):
             assert entry.name.decode() == f.name
             assert entry.kind == kinds[f.type]
             assert entry.requirement == requirements[f.metadata["requirement"]], f.name
+            declared = f.metadata["minimum"], f.metadata["maximum"]
+            assert (entry.has_range, entry.minimum, entry.maximum) == (
+                (1, *declared) if declared[0] is not None else (0, 0, 0)), f.name
             if f.type == "float":
                 value = ctypes.c_double.from_address(base + entry.offset).value
                 assert same_float(value, f.default), f"{cls.__name__}.{f.name}"
@@ -223,7 +230,7 @@ def random_plant_settings(rng: random.Random) -> PlantSettings:
         current_y=rng.uniform(-0.3, 0.3), dist_X=rng.uniform(-10, 10), dist_Y=rng.uniform(-10, 10),
         dist_N=rng.uniform(-1, 1), dist_tau1=rng.uniform(-0.3, 0.3),
         dist_tau2=rng.uniform(-0.3, 0.3), noise_enabled=rng.random() < 0.7,
-        noise_seed=rng.randrange(-2**31, 2**31), noise_pos_mean=rng.uniform(-0.02, 0.02),
+        noise_seed=rng.randrange(0, 2**31), noise_pos_mean=rng.uniform(-0.02, 0.02),
         noise_pos_std=0.01, noise_ang_std=0.004, noise_vel_std=0.01, noise_rate_std=0.01,
         noise_joint_std=0.003, noise_joint_rate_std=0.01, x0=rng.uniform(-2, 2),
         y0=rng.uniform(-2, 2), psi0=rng.uniform(-3, 3), q1_0=rng.uniform(-2, 2),
@@ -305,8 +312,8 @@ def test_plant_snapshot_restores_bit_identically(native):
 
 def test_plant_refusals_leave_the_state_as_it_was(native):
     """An absurd joint disturbance (1e300 N m) drives the state to inf: both forms refuse
-    the same step (Python raises, C returns the SimulationError's message) and keep the
-    state and time of the last good step."""
+    the same step with the same message (Python raises SimulationError, C returns its
+    message) and keep the state and time of the last good step."""
     settings = PlantSettings(dist_tau1=1e300, dist_tau2=-1e300)
     py, c = python_plant(PARAMS, settings), native.plant(PARAMS, settings)
     failure = None
@@ -314,18 +321,53 @@ def test_plant_refusals_leave_the_state_as_it_was(native):
         failure = native.plant_step(c, 0.01)
         try:
             py.step(0.01)
-        except (SimulationError, ValueError):
-            assert failure is not None, "Python refused a step that C took"
+        except SimulationError as error:
+            assert failure == str(error)
             break
         assert failure is None, f"C refused a step that Python took: {failure}"
     assert failure is not None
-    assert failure.startswith("the plant state became non-finite during the step from t = ")
-    assert "(first bad entries: " in failure
+    assert failure.startswith("non-finite state at t = 0.005 s in the step from t = 0 s to "
+                              "t = 0.01 s (last finite state, at t = 0 s: x = ")
     time, x = native.plant_x(c)
     assert (time, x) == (py.time, py._x) and all(map(math.isfinite, x))
-    assert native.plant_step(c, math.nan) == "the plant's step size must be finite, not nan"
-    assert "RK4 blocks" in native.plant_step(c, 1e9)
+    for step, fragment in ((math.nan, "the plant's step size must be finite, not nan"),
+                           (1e9, "blocks of at most h_max = 0.005 s")):
+        with pytest.raises(SimulationError) as refusal:
+            py.step(step)
+        assert native.plant_step(c, step) == str(refusal.value)
+        assert fragment in str(refusal.value)
     assert native.plant_x(c) == (time, x)
+
+
+def test_work_per_step_is_bounded_alike(native):
+    """max_substeps_per_step is counted before each block: a step that needs more sub-steps
+    (a fast turn, a tiny h_max) is refused at once with the same message in both forms, the
+    state unchanged; a raised bound takes the step, bit for bit alike."""
+    cases = [(PlantParameters(), PlantSettings(r0=1e300)),
+             (PlantParameters(), PlantSettings(dist_tau1=1e6)),
+             (PlantParameters(h_max=1e-9), PlantSettings()),
+             (PlantParameters(max_turn_per_substep=1e-12), PlantSettings(r0=1.0))]
+    for params, settings in cases:
+        py, c = python_plant(params, settings), native.plant(params, settings)
+        started = time.perf_counter()
+        failure = None
+        for _ in range(3):
+            failure = native.plant_step(c, 0.01)
+            try:
+                py.step(0.01)
+            except SimulationError as error:
+                assert failure == str(error)
+                break
+            assert failure is None
+        assert time.perf_counter() - started < 2.0  # refused before integrating
+        assert "the plant needs more than 10000 RK4 sub-steps (max_substeps_per_step)" in \
+            failure, failure
+        assert native.plant_x(c) == (py.time, py._x)
+    params = PlantParameters(h_max=1e-6, max_substeps_per_step=20000)
+    py, c = python_plant(params, PlantSettings()), native.plant(params, PlantSettings())
+    py.step(0.01)
+    assert native.plant_step(c, 0.01) is None
+    assert native.plant_x(c) == (py.time, py._x)
 
 
 @pytest.mark.parametrize("change", [dict(m_v=-1.0), dict(l1=0.0), dict(rho=math.nan),

@@ -33,7 +33,7 @@ from .parameters import NONNEGATIVE, POSITIVE, PlantParameters, param_field, val
 # Plant parameters that describe the plant's integration, sensors and actuator lags: the
 # controllers' nominal model has no use for them.
 PLANT_ONLY_PARAMETERS = ("T_thruster", "T_motor", "T_sensor", "sensor_period", "h_max",
-                         "max_turn_per_substep")
+                         "max_turn_per_substep", "max_substeps_per_step")
 NOMINAL_MODEL_PARAMETERS = tuple(f.name for f in fields(PlantParameters)
                                  if f.name not in PLANT_ONLY_PARAMETERS)
 

@@ -161,7 +161,8 @@ class VariableSpec:
     """One variable of an FMU. `start` is the value it has before the host sets it (for an
     output: before the FMU first computes it; FMI 2.0 declares no start for outputs), `unit`
     is "" for none, `requirement` what a value set must meet (auvmslib.parameters; only
-    Reals are checked)."""
+    Reals are checked), `minimum`..`maximum` an Integer's declared range (None: any
+    fmi2Integer)."""
 
     name: str
     type: str
@@ -171,6 +172,8 @@ class VariableSpec:
     unit: str
     description: str
     requirement: str = FINITE
+    minimum: int | None = None
+    maximum: int | None = None
 
     def __post_init__(self):
         for value, allowed in ((self.type, TYPES), (self.causality, CAUSALITIES),
@@ -195,18 +198,20 @@ def signal_variables(signals, causality: str) -> tuple[VariableSpec, ...]:
 
 
 def parameter_variable(name: str, start, unit: str = "", description: str = "",
-                       requirement: str = FINITE) -> VariableSpec:
+                       requirement: str = FINITE, minimum: int | None = None,
+                       maximum: int | None = None) -> VariableSpec:
     """A parameter, typed by its start value (bool: Boolean, int: Integer, float: Real)."""
     kind = "Boolean" if isinstance(start, bool) else "Integer" if isinstance(start, int) \
         else "Real"
     return VariableSpec(name, kind, "parameter", "fixed", start, unit, description,
-                        requirement)
+                        requirement, minimum, maximum)
 
 
 def _field_parameters(field_list, description_prefix: str = "") -> tuple[VariableSpec, ...]:
     return tuple(parameter_variable(f.name, f.default, f.metadata["unit"],
                                     description_prefix + f.metadata["description"],
-                                    f.metadata["requirement"]) for f in field_list)
+                                    f.metadata["requirement"], f.metadata.get("minimum"),
+                                    f.metadata.get("maximum")) for f in field_list)
 
 
 def plant_parameters() -> tuple[VariableSpec, ...]:

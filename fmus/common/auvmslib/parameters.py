@@ -24,12 +24,24 @@ NONNEGATIVE = "nonnegative"
 FINITE = "finite"
 REQUIREMENT_TEXT = {POSITIVE: "a finite number > 0", NONNEGATIVE: "a finite number >= 0",
                     FINITE: "a finite number"}
+# The largest FMI 2.0 Integer (fmi2Integer is a 32-bit int).
+INT32_MAX = 2**31 - 1
 
 
-def param_field(default: float, unit: str, description: str, requirement: str = FINITE):
-    """A dataclass field carrying what the FMU declares: unit, description, requirement."""
+def param_field(default: float, unit: str, description: str, requirement: str = FINITE,
+                minimum: int | None = None, maximum: int | None = None):
+    """A dataclass field carrying what the FMU declares: unit, description, requirement (of
+    a Real), and for an Integer its range minimum..maximum (both or neither)."""
+    if (minimum is None) != (maximum is None):
+        raise ValueError("an Integer's range needs both minimum and maximum")
     return field(default=default, metadata={"unit": unit, "description": description,
-                                            "requirement": requirement})
+                                            "requirement": requirement, "minimum": minimum,
+                                            "maximum": maximum})
+
+
+def range_text(minimum: int, maximum: int) -> str:
+    """What an Integer with a declared range must be."""
+    return f"in {minimum}..{maximum}"
 
 
 @dataclass(frozen=True)
@@ -80,6 +92,9 @@ class PlantParameters:
     h_max: float = param_field(0.005, "s", "longest internal RK4 sub-step", POSITIVE)
     max_turn_per_substep: float = param_field(0.02, "rad", "longest rotation of any body in one sub-step",
                                          POSITIVE)
+    max_substeps_per_step: int = param_field(
+        10000, "", "most RK4 sub-steps in one communication step: a step that needs more fails "
+        "before integrating (the bound on the work of one step)", minimum=1, maximum=INT32_MAX)
 
     # -- derived geometry (formulas of docs/parameters.md) -------------------------------------
     @property
@@ -123,11 +138,17 @@ def check_value(name: str, value: float, requirement: str) -> None:
 
 
 def validate_fields(settings):
-    """Check every Real field of a param_field dataclass against its requirement; returns
-    `settings` (Boolean and Integer fields are taken as they are)."""
+    """Check every Real field of a param_field dataclass against its requirement and every
+    Integer field with a declared range against it; returns `settings` (Boolean fields and
+    Integers without a range are taken as they are)."""
     for f in fields(settings):
         if f.type in ("float", float):
             check_value(f.name, getattr(settings, f.name), f.metadata["requirement"])
+        elif f.type in ("int", int) and f.metadata.get("minimum") is not None:
+            value, minimum, maximum = getattr(settings, f.name), f.metadata["minimum"], \
+                f.metadata["maximum"]
+            if not minimum <= value <= maximum:
+                raise ParameterError(f.name, value, range_text(minimum, maximum))
     return settings
 
 

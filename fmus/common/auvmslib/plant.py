@@ -20,7 +20,7 @@ import numpy as np
 
 from . import noise
 from .dynamics import N_THRUSTERS, AuvmsDynamics, end_effector_kinematics
-from .parameters import NONNEGATIVE, PlantParameters, param_field, validate_fields, \
+from .parameters import INT32_MAX, NONNEGATIVE, PlantParameters, param_field, validate_fields, \
     validate_parameters
 from .signals import MEASURED_QUANTITIES, THRUSTS, TORQUES, names
 
@@ -57,7 +57,8 @@ class PlantSettings:
     dist_tau1: float = param_field(0.0, "N.m", "constant external disturbance, joint 1 torque")
     dist_tau2: float = param_field(0.0, "N.m", "constant external disturbance, joint 2 torque")
     noise_enabled: bool = param_field(False, "", "sensor noise on/off")
-    noise_seed: int = param_field(1, "", "seed of the sensor-noise generator")
+    noise_seed: int = param_field(1, "", "seed of the sensor-noise generator", minimum=0,
+                                  maximum=INT32_MAX)
     noise_pos_mean: float = param_field(0.0, "m", "mean of the noise on x_m, y_m")
     noise_pos_std: float = param_field(0.0, "m", "standard deviation of the noise on x_m, y_m",
                                        NONNEGATIVE)
@@ -294,35 +295,82 @@ class AuvmsPlantModel:
         return dx
 
     # -- integration -----------------------------------------------------------------------
+    @staticmethod
+    def _fastest_turn_rate(qd) -> float:
+        """The fastest yaw rate of the three bodies (vehicle, link 1, link 2)."""
+        return max(abs(qd[2]), abs(qd[2] + qd[3]), abs(qd[2] + qd[3] + qd[4]))
+
+    def _turns(self, qd, block: float) -> float:
+        """How many sub-steps of a block no body may exceed max_turn_per_substep in, before
+        rounding up (may be inf, or below 1)."""
+        return self._fastest_turn_rate(qd) * block / self.params.max_turn_per_substep - 1e-9
+
     def _turn_substeps(self, qd, block: float) -> int:
         """Sub-steps of a block so that no body turns more than max_turn_per_substep in one."""
-        fastest = max(abs(qd[2]), abs(qd[2] + qd[3]), abs(qd[2] + qd[3] + qd[4]))
-        return max(1, math.ceil(fastest * block / self.params.max_turn_per_substep - 1e-9))
+        return max(1, math.ceil(self._turns(qd, block)))
 
     def step(self, step: float) -> None:
         """Advance the state by `step` seconds with the commands held.
 
         The step is cut into equal blocks no longer than h_max, each integrated by RK4 in as
         many sub-steps as the turn limit asks from the state at the block's start; so a step
-        of 0.01 s and two of 0.005 s take the same sub-steps (bit-identical results)."""
+        of 0.01 s and two of 0.005 s take the same sub-steps (bit-identical results).
+
+        The work is bounded: before each block, the sub-steps it needs are counted against
+        max_substeps_per_step, and after each block the state must be finite. Either failure
+        raises SimulationError and leaves the model as it was (state, time, commands)."""
         p = self.params
+        if not math.isfinite(step):
+            raise SimulationError(f"the plant's step size must be finite, not {step!r}")
+        budget = p.max_substeps_per_step
+        if not step / p.h_max - 1e-9 <= budget:  # every block takes at least one sub-step
+            raise SimulationError(
+                f"the plant needs more than {budget} RK4 sub-steps (max_substeps_per_step) "
+                f"{self._span(step)}: {step / p.h_max:g} blocks of at most h_max = "
+                f"{p.h_max:g} s (raise max_substeps_per_step or h_max, or shorten the "
+                "communication step)")
         blocks = max(1, math.ceil(step / p.h_max - 1e-9))
         block = step / blocks
         command_wrench = self.dynamics.body_wrench(self.thrust_cmd)  # held over the step
-        x = self._x
-        for _ in range(blocks):
-            n = self._turn_substeps(x[QD], block)
+        x, used = self._x, 0
+        for index in range(blocks):
+            turns = self._turns(x[QD], block)
+            if not (used < budget and turns <= budget - used):
+                raise SimulationError(self._too_fast(x, turns, index, block, step))
+            n = max(1, math.ceil(turns))
+            used += n
             h = block / n
             lags = lag_rk4(p.T_thruster, h), lag_rk4(p.T_motor, h), lag_rk4(p.T_sensor, h)
-            for _ in range(n):
-                x = self._rk4(x, h, lags, command_wrench)
-        if not all(map(math.isfinite, x)):
-            bad = [name for name, v in zip(STATE_NAMES, x) if not math.isfinite(v)][:3]
-            raise SimulationError(f"the plant state became non-finite during the step from "
-                                  f"t = {self.time:.6g} s to t = {self.time + step:.6g} s "
-                                  f"(first bad entries: {', '.join(bad)})")
+            try:
+                new = x
+                for _ in range(n):
+                    new = self._rk4(new, h, lags, command_wrench)
+            except (ValueError, OverflowError, ZeroDivisionError):
+                new = None  # math.cos(inf), a zero pivot: the motion left the numbers
+            if new is None or not all(map(math.isfinite, new)):
+                raise SimulationError(self._diverged(x, index, block, step))
+            x = new
         self._x = x
         self.time += step
+
+    # The messages of a failed step (the C plant writes the same).
+    def _span(self, step: float) -> str:
+        return f"in the step from t = {self.time:g} s to t = {self.time + step:g} s"
+
+    def _too_fast(self, x: list, turns: float, index: int, block: float, step: float) -> str:
+        p = self.params
+        return (f"the plant needs more than {p.max_substeps_per_step} RK4 sub-steps "
+                f"(max_substeps_per_step) {self._span(step)}: at t = "
+                f"{self.time + index * block:g} s the fastest body turns at "
+                f"{self._fastest_turn_rate(x[QD]):g} rad/s, {turns:g} sub-steps of at most "
+                f"max_turn_per_substep = {p.max_turn_per_substep:g} rad in the next {block:g} s "
+                "(raise max_substeps_per_step or shorten the communication step)")
+
+    def _diverged(self, x: list, index: int, block: float, step: float) -> str:
+        values = ", ".join(f"{name} = {value:g}" for name, value in zip(STATE_NAMES[:10], x))
+        return (f"non-finite state at t = {self.time + (index + 1) * block:g} s "
+                f"{self._span(step)} (last finite state, at t = {self.time + index * block:g} s: "
+                f"{values})")
 
     def _rk4(self, x: list, h: float, lags: tuple, command_wrench: tuple) -> list:
         """classic_rk4 of derivatives() over one sub-step h of all 26 states (as a list of

@@ -178,21 +178,53 @@ void plant_rk4(const PlantModel *m, const double x[STATE_SIZE], double h, const 
                          &x_new[STATE_SENSOR]);
 }
 
-/* The SimulationError's message, naming the first (up to three) non-finite entries. */
-static void non_finite_message(const PlantModel *m, const double x[STATE_SIZE], double step,
-                               char message[AUVMS_MESSAGE_SIZE])
+/* AuvmsPlantModel._fastest_turn_rate: the fastest yaw rate of the three bodies. */
+static double fastest_turn_rate(const double qd[5])
 {
-    char names[3 * 24] = "";
-    int i, bad = 0;
-    for (i = 0; i < STATE_SIZE && bad < 3; i++) {
-        if (!isfinite(x[i])) {
-            if (bad++ > 0) strcat(names, ", ");
-            strcat(names, STATE_NAMES[i]);
-        }
+    return py_max(py_max(fabs(qd[2]), fabs(qd[2] + qd[3])), fabs(qd[2] + qd[3] + qd[4]));
+}
+
+/* AuvmsPlantModel._span */
+static int span_text(const PlantModel *m, double step, char *text, size_t size)
+{
+    return snprintf(text, size, "in the step from t = %g s to t = %g s", m->state.time,
+                    m->state.time + step);
+}
+
+/* AuvmsPlantModel._too_fast */
+static void too_fast_message(const PlantModel *m, const double x[STATE_SIZE], double turns,
+                             long index, double block, double step,
+                             char message[AUVMS_MESSAGE_SIZE])
+{
+    const PlantParameters *p = &m->params;
+    char span[96];
+    span_text(m, step, span, sizeof span);
+    snprintf(message, AUVMS_MESSAGE_SIZE,
+             "the plant needs more than %d RK4 sub-steps (max_substeps_per_step) %s: at t = "
+             "%g s the fastest body turns at %g rad/s, %g sub-steps of at most "
+             "max_turn_per_substep = %g rad in the next %g s (raise max_substeps_per_step or "
+             "shorten the communication step)", p->max_substeps_per_step, span,
+             m->state.time + (double)index * block, fastest_turn_rate(&x[STATE_QD]), turns,
+             p->max_turn_per_substep, block);
+}
+
+/* AuvmsPlantModel._diverged: the block's end time and the last finite values of q and qd. */
+static void diverged_message(const PlantModel *m, const double x[STATE_SIZE], long index,
+                             double block, double step, char message[AUVMS_MESSAGE_SIZE])
+{
+    char span[96], values[AUVMS_MESSAGE_SIZE];
+    size_t used = 0;
+    int i;
+    span_text(m, step, span, sizeof span);
+    values[0] = '\0';
+    for (i = 0; i < 10 && used < sizeof values; i++) {
+        used += (size_t)snprintf(values + used, sizeof values - used, "%s%s = %g",
+                                 i > 0 ? ", " : "", STATE_NAMES[i], x[i]);
     }
     snprintf(message, AUVMS_MESSAGE_SIZE,
-             "the plant state became non-finite during the step from t = %.6g s to t = %.6g s "
-             "(first bad entries: %s)", m->state.time, m->state.time + step, names);
+             "non-finite state at t = %g s %s (last finite state, at t = %g s: %s)",
+             m->state.time + (double)(index + 1) * block, span,
+             m->state.time + (double)index * block, values);
 }
 
 /* Whether all 26 values are finite. */
@@ -208,55 +240,57 @@ static int all_finite(const double x[STATE_SIZE])
 int plant_step(PlantModel *m, double step, char message[AUVMS_MESSAGE_SIZE])
 {
     const PlantParameters *p = &m->params;
-    double x[STATE_SIZE], x_new[STATE_SIZE], command_wrench[3];
-    double blocks, block, block_index;
-    if (!isfinite(step)) {  /* Python: ValueError or OverflowError from math.ceil */
-        snprintf(message, AUVMS_MESSAGE_SIZE, "the plant's step size must be finite, not %g",
-                 step);
+    const double budget = p->max_substeps_per_step;
+    double x[STATE_SIZE], next[STATE_SIZE], command_wrench[3];
+    double blocks, block, used = 0.0;
+    long index;
+    if (!isfinite(step)) {
+        char text[PY_REPR_SIZE];
+        snprintf(message, AUVMS_MESSAGE_SIZE, "the plant's step size must be finite, not %s",
+                 py_repr(step, text));
+        return 0;
+    }
+    if (!(step / p->h_max - 1e-9 <= budget)) {  /* every block takes at least one sub-step */
+        char span[96];
+        span_text(m, step, span, sizeof span);
+        snprintf(message, AUVMS_MESSAGE_SIZE,
+                 "the plant needs more than %d RK4 sub-steps (max_substeps_per_step) %s: %g "
+                 "blocks of at most h_max = %g s (raise max_substeps_per_step or h_max, or "
+                 "shorten the communication step)", p->max_substeps_per_step, span,
+                 step / p->h_max, p->h_max);
         return 0;
     }
     blocks = py_max(1.0, ceil(step / p->h_max - 1e-9));
-    if (!(blocks <= PLANT_MAX_BLOCKS)) {
-        snprintf(message, AUVMS_MESSAGE_SIZE,
-                 "a step of %.6g s needs more than %.0f RK4 blocks of at most h_max = %.6g s: "
-                 "take shorter steps or a longer h_max", step, PLANT_MAX_BLOCKS, p->h_max);
-        return 0;
-    }
     block = step / blocks;
     dynamics_body_wrench(&m->dynamics, m->state.thrust_cmd, command_wrench); /* held */
     memcpy(x, m->state.x, sizeof x);
-    for (block_index = 0; block_index < blocks; block_index++) {
-        /* _turn_substeps: so that no body turns more than max_turn_per_substep in one. */
-        const double *qd = &x[STATE_QD];
-        const double fastest = py_max(py_max(fabs(qd[2]), fabs(qd[2] + qd[3])),
-                                      fabs(qd[2] + qd[3] + qd[4]));
-        const double turns = ceil(fastest * block / p->max_turn_per_substep - 1e-9);
+    for (index = 0; index < (long)blocks; index++) {
+        /* _turns: sub-steps so that no body turns more than max_turn_per_substep in one */
+        const double turns = fastest_turn_rate(&x[STATE_QD]) * block / p->max_turn_per_substep
+                             - 1e-9;
         double n, h, substep;
         LagRk4 lags[3];
-        if (!isfinite(turns)) {  /* Python: math.ceil raises on inf and NaN */
-            non_finite_message(m, x, step, message);
+        if (!(used < budget && turns <= budget - used)) {
+            too_fast_message(m, x, turns, index, block, step, message);
             return 0;
         }
-        n = py_max(1.0, turns);
-        if (n > PLANT_MAX_SUBSTEPS) {
-            snprintf(message, AUVMS_MESSAGE_SIZE,
-                     "the plant turns too fast to integrate: a block of %.6g s needs %.6g RK4 "
-                     "sub-steps of at most %.6g rad (max_turn_per_substep), more than %.0f",
-                     block, n, p->max_turn_per_substep, PLANT_MAX_SUBSTEPS);
-            return 0;
-        }
+        n = py_max(1.0, ceil(turns));
+        used += n;
         h = block / n;
         lag_rk4_init(&lags[0], p->T_thruster, h);
         lag_rk4_init(&lags[1], p->T_motor, h);
         lag_rk4_init(&lags[2], p->T_sensor, h);
+        memcpy(next, x, sizeof next);
         for (substep = 0; substep < n; substep++) {
-            plant_rk4(m, x, h, lags, command_wrench, x_new);
-            memcpy(x, x_new, sizeof x);
+            double stage_result[STATE_SIZE];
+            plant_rk4(m, next, h, lags, command_wrench, stage_result);
+            memcpy(next, stage_result, sizeof next);
         }
-    }
-    if (!all_finite(x)) {
-        non_finite_message(m, x, step, message);
-        return 0;
+        if (!all_finite(next)) {
+            diverged_message(m, x, index, block, step, message);
+            return 0;
+        }
+        memcpy(x, next, sizeof x);
     }
     memcpy(m->state.x, x, sizeof x);
     m->state.time += step;

@@ -17,10 +17,6 @@
 #include "dynamics.h"
 #include "lag.h"
 
-/* Refusals where the Python model would compute for hours (math.ceil of a huge count). */
-#define PLANT_MAX_BLOCKS 10000000.0          /* RK4 blocks in one step */
-#define PLANT_MAX_SUBSTEPS 1000000.0         /* turn-limited sub-steps in one block */
-
 /* PlantState: everything that evolves, as plain data; copying it is AuvmsPlantModel's
    snapshot, copying it back its restore (for the same parameters and settings). */
 typedef struct PlantState {
@@ -61,10 +57,11 @@ void plant_set_commands(PlantModel *m, const double thrust_cmd[N_THRUSTERS],
 void plant_rk4(const PlantModel *m, const double x[STATE_SIZE], double h, const LagRk4 lags[3],
                const double command_wrench[3], double x_new[STATE_SIZE]);
 
-/* AuvmsPlantModel.step: advance by `step` seconds with the commands held. 1, or 0 with a
-   message (the state unchanged) if the state became non-finite (Python: SimulationError,
-   or ValueError from math.cos or math.ceil of inf or NaN within the step) or the step needs
-   more than PLANT_MAX_BLOCKS blocks or PLANT_MAX_SUBSTEPS sub-steps in a block. */
+/* AuvmsPlantModel.step: advance by `step` seconds with the commands held. 1, or 0 with
+   the SimulationError's message (the state unchanged) if the step needs more than
+   max_substeps_per_step RK4 sub-steps (counted before each block) or the state is not
+   finite after a block (where Python's math raises inside the block, C computes on to
+   NaN: the same refusal). */
 int plant_step(PlantModel *m, double step, char message[AUVMS_MESSAGE_SIZE]);
 
 /* AuvmsPlantModel.true_measured_values */
