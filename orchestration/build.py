@@ -30,6 +30,7 @@ from xml.etree import ElementTree
 
 from auvmslib.interface import MODELS
 
+from orchestration.native_build import build_native_fmus
 from orchestration.paths import (FMU_DIR, LIBRARY_DIR, LIBRARY_PACKAGES, NATIVE_DIR,
                                  PROJECT_ROOT, fmu_path)
 from orchestration.ssp.builder import build_ssps
@@ -194,13 +195,15 @@ def build_fmu(model_name: str) -> Path:
 
 
 def build_all(force: bool = False, quiet: bool = False) -> list[Path]:
-    """Build every stale FMU (all with force), then the SSP archives that contain them
-    (build/ssp/, orchestration/ssp/builder.py); returns the paths of all FMUs."""
+    """Build every stale FMU (all with force), the native FMUs (orchestration/native_build.py),
+    then the SSP archives that contain them (build/ssp/, orchestration/ssp/builder.py);
+    returns the paths of all pythonfmu FMUs."""
     for model_name in FMU_SOURCES:
         if force or is_stale(model_name):
             if not quiet:
                 print(f"[build] {model_name}.fmu", file=sys.stderr, flush=True)
             build_fmu(model_name)
+    build_native_fmus(force=force, quiet=quiet)
     build_ssps(force=force, quiet=quiet)
     return [fmu_path(name) for name in FMU_SOURCES]
 

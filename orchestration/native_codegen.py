@@ -8,6 +8,11 @@ table and the loop's segments). Doubles are written as hexadecimal literals (flo
 which a C99 compiler reads back as exactly the same double, so both model codes compute
 with identical numbers.
 
+For each native FMU, fmu_files() writes its variable table (fmu_variables.h, .c: the
+FMU_DESCRIPTION of fmus/common/native/fmi2/fmu_model.h) from auvmslib.interface.
+fmu_variables, the one definition of an FMU's variables, and the settings structs its
+parameters are members of (PARAMETER_GROUPS).
+
     python -m orchestration.native_codegen [DIRECTORY]    (default build/native/generated)
 
 Imports only the standard library and the model library auvmslib.
@@ -22,8 +27,8 @@ import sys
 from dataclasses import MISSING, fields
 from pathlib import Path
 
-from auvmslib import control, controllers, dynamics, fuzzy, noise, parameters, plant, \
-    trajectory
+from auvmslib import control, controllers, dynamics, fuzzy, interface, noise, parameters, \
+    plant, trajectory
 
 from orchestration.paths import NATIVE_DIR, PROJECT_ROOT
 
@@ -224,6 +229,138 @@ def source_text() -> str:
     lines += [f"    {_segment_initializer(t, s)}," for t, s in trajectory.LOOP_SEGMENTS]
     lines += ["};", ""]
     return "\n".join(lines)
+
+
+# -- the variable table of each native FMU ---------------------------------------------------
+VARIABLES_HEADER = "fmu_variables.h"
+VARIABLES_SOURCE = "fmu_variables.c"
+GUID_SOURCE = "fmu_guid.c"
+C_TYPES = {"Real": "AUVMS_REAL", "Integer": "AUVMS_INTEGER", "Boolean": "AUVMS_BOOLEAN"}
+C_CAUSALITIES = {"input": "FMU_INPUT", "output": "FMU_OUTPUT", "parameter": "FMU_PARAMETER"}
+# The modelDescription's LogCategories (name, description), the pythonfmu FMUs' own: the host
+# may enable them by fmi2SetDebugLogging (messages of status fmi2Discard, fmi2Error and
+# fmi2Fatal reach the host whatever it enables).
+LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi2Warning status."),
+                  ("logStatusDiscard", "Log messages with fmi2Discard status."),
+                  ("logStatusError", "Log messages with fmi2Error status."),
+                  ("logStatusFatal", "Log messages with fmi2Fatal status."),
+                  ("logAll", "Log all messages."))
+
+
+def parameter_groups(model_name: str) -> tuple[type, ...]:
+    """The settings dataclasses whose fields are the FMU's parameters, in the order the
+    model's create() receives them (auvmslib.factories builds the same objects): the plant's
+    PlantSettings and PlantParameters, the trajectory's TrajectorySettings, a controller's
+    law Settings, TaskControlSettings and its nominal model's PlantParameters."""
+    if model_name == interface.PLANT.name:
+        return plant.PlantSettings, parameters.PlantParameters
+    if model_name == interface.TRAJECTORY.name:
+        return (trajectory.TrajectorySettings,)
+    law = interface.controller_of_model(model_name).law
+    return law.Settings, control.TaskControlSettings, parameters.PlantParameters
+
+
+def _group_members(model_name: str) -> dict[str, tuple[int, type]]:
+    """Parameter name -> (group index, its dataclass); every parameter in exactly one group,
+    of the same type."""
+    groups = parameter_groups(model_name)
+    members: dict[str, tuple[int, type]] = {}
+    for spec in interface.fmu_variables(model_name):
+        if spec.causality != "parameter":
+            continue
+        found = [(index, cls) for index, cls in enumerate(groups)
+                 if spec.name in {f.name for f in fields(cls)}]
+        if len(found) != 1:
+            raise TypeError(f"{model_name}.{spec.name} is a member of {len(found)} of the "
+                            f"settings structs {[c.__name__ for c in groups]}, not of one")
+        index, cls = found[0]
+        member = next(f for f in fields(cls) if f.name == spec.name)
+        if _field_type(cls, member)[2] != C_TYPES[spec.type]:
+            raise TypeError(f"{model_name}.{spec.name} is a {spec.type}, "
+                            f"{cls.__name__}.{spec.name} is not")
+        members[spec.name] = found[0]
+    return members
+
+
+def _variable_initializer(spec, members: dict) -> str:
+    start = spec.start
+    start_literal = c_double(float(start))
+    has_range = spec.minimum is not None
+    bounds = f"1, {int(spec.minimum)}, {int(spec.maximum)}" if has_range else "0, 0, 0"
+    if spec.causality == "parameter":
+        index, cls = members[spec.name]
+        place = f"{index}, offsetof({cls.__name__}, {spec.name})"
+    else:
+        place = "0, 0"
+    requirement = REQUIREMENTS[spec.requirement]
+    return (f'    {{"{spec.name}", {C_TYPES[spec.type]}, {C_CAUSALITIES[spec.causality]}, '
+            f"{requirement}, {bounds}, {start_literal}, {place}}},")
+
+
+def _io(model_name: str) -> tuple[list, list]:
+    variables = interface.fmu_variables(model_name)
+    inputs = [v for v in variables if v.causality == "input"]
+    outputs = [v for v in variables if v.causality == "output"]
+    order = [v.causality for v in variables]
+    expected = sorted(order, key=("input", "output", "parameter").index)
+    if order != expected:
+        raise TypeError(f"{model_name}: the variables are not inputs, outputs, parameters")
+    return inputs, outputs
+
+
+def fmu_variables_header(model_name: str) -> str:
+    inputs, outputs = _io(model_name)
+    lines = [f"/* Generated by orchestration/native_codegen.py from auvmslib.interface."
+             f"fmu_variables(\"{model_name}\"): do not edit.",
+             "   The index of each input and output in the arrays the glue passes to the "
+             "model. */",
+             "#ifndef AUVMS_FMU_VARIABLES_H", "#define AUVMS_FMU_VARIABLES_H", "",
+             f"#define FMU_MODEL_NAME \"{model_name}\"",
+             f"#define FMU_INPUT_COUNT {len(inputs)}", f"#define FMU_OUTPUT_COUNT {len(outputs)}"]
+    lines += [f"#define FMU_IN_{v.name} {i}" for i, v in enumerate(inputs)]
+    lines += [f"#define FMU_OUT_{v.name} {i}" for i, v in enumerate(outputs)]
+    lines += ["", "#endif /* AUVMS_FMU_VARIABLES_H */", ""]
+    return "\n".join(lines)
+
+
+def fmu_variables_source(model_name: str) -> str:
+    variables = interface.fmu_variables(model_name)
+    inputs, outputs = _io(model_name)
+    members = _group_members(model_name)
+    groups = parameter_groups(model_name)
+    lines = ["/* Generated by orchestration/native_codegen.py from auvmslib.interface."
+             f"fmu_variables(\"{model_name}\"): do not edit. */",
+             "#include <stddef.h>", "", f'#include "{HEADER}"', '#include "fmu_model.h"', "",
+             "extern const char FMU_GUID[]; /* fmu_guid.c */", "",
+             f"static const FmuVariable VARIABLES[{len(variables)}] = {{",
+             "    /* name, type, causality, requirement, has_range, minimum, maximum, start, "
+             "group, offset */"]
+    lines += [_variable_initializer(spec, members) for spec in variables]
+    lines += ["};", "", f"static const FmuGroup GROUPS[{len(groups)}] = {{"]
+    lines += [f'    {{"{cls.__name__}", sizeof({cls.__name__}), '
+              f"&{upper_snake(cls.__name__)}_DEFAULTS}}," for cls in groups]
+    lines += ["};", "", f"static const char *const LOG_CATEGORIES[{len(LOG_CATEGORIES)}] = {{"
+              + ", ".join(f'"{name}"' for name, _ in LOG_CATEGORIES) + "};", "",
+              "const FmuDescription FMU_DESCRIPTION = {",
+              f'    "{model_name}", FMU_GUID, VARIABLES, {len(variables)},',
+              f"    {len(inputs) and variables.index(inputs[0])}, {len(inputs)}, "
+              f"{variables.index(outputs[0])}, {len(outputs)},",
+              f"    GROUPS, {len(groups)}, LOG_CATEGORIES, {len(LOG_CATEGORIES)}", "};", ""]
+    return "\n".join(lines)
+
+
+def fmu_guid_source(guid: str) -> str:
+    """fmu_guid.c: the build's GUID (the digest of every other source of the FMU)."""
+    return ("/* Generated by orchestration/native_build.py: the GUID of this build, derived "
+            "from the digest\n   of every other source file of the FMU. */\n"
+            f'const char FMU_GUID[] = "{guid}";\n')
+
+
+def fmu_files(model_name: str) -> dict[str, str]:
+    """File name -> text of the variable table of the native FMU `model_name` (the GUID
+    file is fmu_guid_source's, written once the other sources' digest is known)."""
+    return {VARIABLES_HEADER: fmu_variables_header(model_name),
+            VARIABLES_SOURCE: fmu_variables_source(model_name)}
 
 
 def generated_files() -> dict[str, str]:
