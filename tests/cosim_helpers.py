@@ -145,8 +145,13 @@ def run_c_host(host: Path, simulation: CoSimulation, directory: Path,
         return process
     if process.returncode != 0:
         raise RuntimeError(f"the C host failed ({process.returncode}):\n{process.stderr}")
+    return host_results(csv, process.stdout)
+
+
+def host_results(csv: Path, stdout: str) -> Results:
+    """The C host's results: its CSV and the timing lines it printed."""
     table = np.genfromtxt(csv, delimiter=",", names=True, deletechars="")
-    timing = dict(line.split()[1:] for line in process.stdout.splitlines()
+    timing = dict(line.split()[1:] for line in stdout.splitlines()
                   if line.startswith("timing "))
     step_us = float(timing.pop("step"))
     return Results({name: table[name] for name in table.dtype.names},
@@ -183,9 +188,10 @@ def driven_run(fmu: RecordedFmu, first_step: int, steps: int = TEN_SECONDS) -> n
 
 # -- the same loop through FMPy ---------------------------------------------------------
 def run_fmpy(simulation: CoSimulation) -> Results:
-    """Run `simulation` in this process through FMPy's FMU2Slave."""
-    fmus = {i.name: RecordedFmu(fmu_path(i.model), instance_name=i.name)
-            for i in simulation.instances}
+    """Run `simulation` in this process through FMPy's FMU2Slave (each instance from its
+    unpacked copy, if it names one)."""
+    fmus = {i.name: RecordedFmu(fmu_path(i.model), instance_name=i.name,
+                                unzip_directory=i.unzipped) for i in simulation.instances}
     try:
         for instance in simulation.instances:
             fmus[instance.name].initialize(**instance.starts)

@@ -1,7 +1,8 @@
 /*
  * A minimal FMI 2.0 co-simulation host in plain C: the tests' stand-in for a tool that is not
  * a Python process (FMU Compliance Checker, fmusim, commercial tools). It links nothing but
- * libdl, reads no environment variable, and runs instances wired by a text description:
+ * libdl (on Windows: KERNEL32), reads no environment variable, and runs instances wired by a
+ * text description:
  *
  *     instance <name> <unzipped FMU directory> <modelIdentifier> <guid>
  *     real <instance> <valueReference> <value>        start value (set in initialization mode)
@@ -22,14 +23,26 @@
  *
  * Usage: fmi2_host <description> <results.csv>; exit status 0 on success, 1 on any FMI
  * status worse than fmi2Warning or a bad description, with the reason on stderr.
+ *
+ * The same source builds for Windows (x86_64-w64-mingw32-gcc; run under wine by the tests):
+ * it then loads <directory>/binaries/win64/<identifier>.dll, and a directory such as
+ * Z:/tmp/fmu becomes the resource URI file:///Z:/tmp/fmu/resources.
  */
 #define _GNU_SOURCE
-#include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#if defined(_WIN32)
+#include <windows.h>
+#define PLATFORM "win64"
+#define LIBRARY_SUFFIX ".dll"
+#else
+#include <dlfcn.h>
+#define PLATFORM "linux64"
+#define LIBRARY_SUFFIX ".so"
+#endif
 
 #include "fmi2Functions.h"
 
@@ -130,26 +143,63 @@ static void check(fmi2Status status, const char *function, const Instance *insta
         fail("%s of %s returned status %d", function, instance->name, (int)status);
 }
 
+#if defined(_WIN32)
+static void *open_library(const char *path)
+{
+    return (void *)LoadLibraryA(path);
+}
+
+static const char *library_error(void)
+{
+    static char text[64];
+    snprintf(text, sizeof text, "Windows error %lu", (unsigned long)GetLastError());
+    return text;
+}
+
+static void *symbol(void *library, const char *name)
+{
+    void *function;
+    FARPROC address = GetProcAddress((HMODULE)library, name);
+    memcpy(&function, &address, sizeof function);
+    return function;
+}
+#else
+static void *open_library(const char *path)
+{
+    return dlopen(path, RTLD_NOW | RTLD_LOCAL);
+}
+
+static const char *library_error(void)
+{
+    return dlerror();
+}
+
+static void *symbol(void *library, const char *name)
+{
+    return dlsym(library, name);
+}
+#endif
+
 static void *resolve(void *library, const char *name, const char *path)
 {
-    void *function = dlsym(library, name);
+    void *function = symbol(library, name);
     if (function == NULL)
         fail("%s lacks %s", path, name);
     return function;
 }
 
-/* Loads <directory>/binaries/linux64/<identifier>.so (the loader shares one copy among the
- * instances of an FMU) and resolves the functions the host calls. */
+/* Loads <directory>/binaries/<platform>/<identifier>.<so|dll> (the loader shares one copy
+ * among the instances of an FMU) and resolves the functions the host calls. */
 static Api load_api(const char *directory, const char *identifier)
 {
     char path[MAX_TEXT];
-    if (snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", directory, identifier)
-        >= (int)sizeof path)
+    if (snprintf(path, sizeof path, "%s/binaries/" PLATFORM "/%s" LIBRARY_SUFFIX, directory,
+                 identifier) >= (int)sizeof path)
         fail("path too long: %s", directory);
     Api api = {0};
-    api.library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    api.library = open_library(path);
     if (api.library == NULL)
-        fail("cannot load %s: %s", path, dlerror());
+        fail("cannot load %s: %s", path, library_error());
 #define RESOLVE(field, name) api.field = (name##TYPE *)resolve(api.library, #name, path)
     RESOLVE(instantiate, fmi2Instantiate);
     RESOLVE(free_instance, fmi2FreeInstance);
@@ -164,6 +214,27 @@ static Api load_api(const char *directory, const char *identifier)
     RESOLVE(do_step, fmi2DoStep);
 #undef RESOLVE
     return api;
+}
+
+/* The file: URI of <directory>/resources, percent-encoded (RFC 3986: every byte but the
+ * unreserved characters and '/' as %XX; a drive letter's ':' kept, a '\' written as '/'). */
+static void resource_uri(const char *directory, char *uri, size_t size)
+{
+    static const char unreserved[] = "-._~/";
+    size_t used = (size_t)snprintf(uri, size, "file://%s",
+                                   directory[0] != '\0' && directory[1] == ':' ? "/" : "");
+    for (const char *c = directory; *c != '\0' && used + 4 < size; c++) {
+        const unsigned char byte = (unsigned char)(*c == '\\' ? '/' : *c);
+        if ((byte >= 'a' && byte <= 'z') || (byte >= 'A' && byte <= 'Z')
+            || (byte >= '0' && byte <= '9') || (byte != '\0' && strchr(unreserved, byte))
+            || (byte == ':' && c == directory + 1))
+            uri[used++] = (char)byte;
+        else
+            used += (size_t)snprintf(uri + used, size - used, "%%%02X", byte);
+    }
+    if (used + sizeof "/resources" > size)
+        fail("path too long: %s", directory);
+    strcpy(uri + used, "/resources");
 }
 
 static int instance_index(const System *system, const char *name)
@@ -184,9 +255,7 @@ static void add_instance(System *system, const char *name, const char *directory
     copy_text(instance->name, sizeof instance->name, name);
     instance->api = load_api(directory, identifier);
     char resources[MAX_TEXT];
-    if (snprintf(resources, sizeof resources, "file://%s/resources", directory)
-        >= (int)sizeof resources)
-        fail("path too long: %s", directory);
+    resource_uri(directory, resources, sizeof resources);
     instance->component = instance->api.instantiate(name, fmi2CoSimulation, guid, resources,
                                                     &callbacks, fmi2False, fmi2False);
     if (instance->component == NULL)
@@ -299,9 +368,16 @@ static void exchange(const System *system)
 
 static double seconds_now(void)
 {
+#if defined(_WIN32)
+    LARGE_INTEGER count, frequency;
+    QueryPerformanceCounter(&count);
+    QueryPerformanceFrequency(&frequency);
+    return (double)count.QuadPart / (double)frequency.QuadPart;
+#else
     struct timespec now;
     clock_gettime(CLOCK_MONOTONIC, &now);
     return now.tv_sec + 1e-9 * now.tv_nsec;
+#endif
 }
 
 static void step_all(System *system, double time)
