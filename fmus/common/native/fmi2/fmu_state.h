@@ -1,7 +1,7 @@
 /* fmu_state.h: an FMU state of the native FMUs as bytes (fmi2GetFMUstate keeps these bytes,
    fmi2SerializeFMUstate copies them): tagged, versioned, sized and checksummed,
-   little-endian, the same on every platform, so that a state serialized by the win64
-   binary continues in the linux64 one of the same build. README.md beside this file
+   little-endian and written field by field, so the bytes do not depend on the platform
+   or compiler that built the binary. README.md beside this file
    specifies the layout. Reading checks everything before anything is used: the tag,
    version, model, build (GUID), size, checksum, and every value (Reals finite and as their
    variable requires, Integers whole and in range, Booleans 0 or 1, the model's state
