@@ -215,10 +215,8 @@ def source_text() -> str:
         for f in fields(cls):
             _, _, kind = _field_type(cls, f)
             requirement = REQUIREMENTS[f.metadata["requirement"]]
-            minimum, maximum = f.metadata.get("minimum"), f.metadata.get("maximum")
-            bounds = "0, 0, 0" if minimum is None else f"1, {int(minimum)}, {int(maximum)}"
             lines.append(f'    {{"{f.name}", {kind}, offsetof({cls.__name__}, {f.name}), '
-                         f"{requirement}, {bounds}}},")
+                         f"{requirement}}},")
         lines += ["};", ""]
     lines.append("const char *const STATE_NAMES[STATE_SIZE] = {"
                  + ", ".join(f'"{name}"' for name in plant.STATE_NAMES) + "};")

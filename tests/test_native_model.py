@@ -112,9 +112,7 @@ def test_generated_defaults_are_the_dataclass_defaults(native):
 
     class Field(ctypes.Structure):  # fmus/common/native/model/fields.h
         _fields_ = [("name", ctypes.c_char_p), ("kind", ctypes.c_int),
-                    ("offset", ctypes.c_size_t), ("requirement", ctypes.c_int),
-                    ("has_range", ctypes.c_int), ("minimum", ctypes.c_int),
-                    ("maximum", ctypes.c_int)]
+                    ("offset", ctypes.c_size_t), ("requirement", ctypes.c_int)]
 
     from orchestration.native_codegen import REQUIREMENTS, SETTINGS_CLASSES, upper_snake
     kinds = {"float": 0, "int": 1, "bool": 2}
@@ -129,9 +127,6 @@ def test_generated_defaults_are_the_dataclass_defaults(native):
             assert entry.name.decode() == f.name
             assert entry.kind == kinds[f.type]
             assert entry.requirement == requirements[f.metadata["requirement"]], f.name
-            declared = f.metadata["minimum"], f.metadata["maximum"]
-            assert (entry.has_range, entry.minimum, entry.maximum) == (
-                (1, *declared) if declared[0] is not None else (0, 0, 0)), f.name
             if f.type == "float":
                 value = ctypes.c_double.from_address(base + entry.offset).value
                 assert same_float(value, f.default), f"{cls.__name__}.{f.name}"
@@ -230,7 +225,7 @@ def random_plant_settings(rng: random.Random) -> PlantSettings:
         current_y=rng.uniform(-0.3, 0.3), dist_X=rng.uniform(-10, 10), dist_Y=rng.uniform(-10, 10),
         dist_N=rng.uniform(-1, 1), dist_tau1=rng.uniform(-0.3, 0.3),
         dist_tau2=rng.uniform(-0.3, 0.3), noise_enabled=rng.random() < 0.7,
-        noise_seed=rng.randrange(0, 2**31), noise_pos_mean=rng.uniform(-0.02, 0.02),
+        noise_seed=rng.randrange(-2**31, 2**31), noise_pos_mean=rng.uniform(-0.02, 0.02),
         noise_pos_std=0.01, noise_ang_std=0.004, noise_vel_std=0.01, noise_rate_std=0.01,
         noise_joint_std=0.003, noise_joint_rate_std=0.01, x0=rng.uniform(-2, 2),
         y0=rng.uniform(-2, 2), psi0=rng.uniform(-3, 3), q1_0=rng.uniform(-2, 2),

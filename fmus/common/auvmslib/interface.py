@@ -160,9 +160,8 @@ REQUIREMENTS = (FINITE, POSITIVE, NONNEGATIVE)
 class VariableSpec:
     """One variable of an FMU. `start` is the value it has before the host sets it (for an
     output: before the FMU first computes it; FMI 2.0 declares no start for outputs), `unit`
-    is "" for none, `requirement` what a value set must meet (auvmslib.parameters; only
-    Reals are checked), `minimum`..`maximum` an Integer's declared range (None: any
-    fmi2Integer)."""
+    is "" for none, `requirement` what a Real set must meet (auvmslib.parameters), `minimum`
+    and `maximum` the range of an Integer (None: the whole fmi2Integer range)."""
 
     name: str
     type: str
@@ -198,11 +197,13 @@ def signal_variables(signals, causality: str) -> tuple[VariableSpec, ...]:
 
 
 def parameter_variable(name: str, start, unit: str = "", description: str = "",
-                       requirement: str = FINITE, minimum: int | None = None,
-                       maximum: int | None = None) -> VariableSpec:
-    """A parameter, typed by its start value (bool: Boolean, int: Integer, float: Real)."""
+                       requirement: str = FINITE,
+                       limits: tuple[int, int] | None = None) -> VariableSpec:
+    """A parameter, typed by its start value (bool: Boolean, int: Integer, float: Real);
+    `limits` (minimum, maximum) of an Integer."""
     kind = "Boolean" if isinstance(start, bool) else "Integer" if isinstance(start, int) \
         else "Real"
+    minimum, maximum = limits or (None, None)
     return VariableSpec(name, kind, "parameter", "fixed", start, unit, description,
                         requirement, minimum, maximum)
 
@@ -210,8 +211,8 @@ def parameter_variable(name: str, start, unit: str = "", description: str = "",
 def _field_parameters(field_list, description_prefix: str = "") -> tuple[VariableSpec, ...]:
     return tuple(parameter_variable(f.name, f.default, f.metadata["unit"],
                                     description_prefix + f.metadata["description"],
-                                    f.metadata["requirement"], f.metadata.get("minimum"),
-                                    f.metadata.get("maximum")) for f in field_list)
+                                    f.metadata["requirement"], f.metadata.get("limits"))
+                 for f in field_list)
 
 
 def plant_parameters() -> tuple[VariableSpec, ...]:

@@ -24,24 +24,14 @@ NONNEGATIVE = "nonnegative"
 FINITE = "finite"
 REQUIREMENT_TEXT = {POSITIVE: "a finite number > 0", NONNEGATIVE: "a finite number >= 0",
                     FINITE: "a finite number"}
-# The largest FMI 2.0 Integer (fmi2Integer is a 32-bit int).
-INT32_MAX = 2**31 - 1
-
-
 def param_field(default: float, unit: str, description: str, requirement: str = FINITE,
-                minimum: int | None = None, maximum: int | None = None):
-    """A dataclass field carrying what the FMU declares: unit, description, requirement (of
-    a Real), and for an Integer its range minimum..maximum (both or neither)."""
-    if (minimum is None) != (maximum is None):
-        raise ValueError("an Integer's range needs both minimum and maximum")
-    return field(default=default, metadata={"unit": unit, "description": description,
-                                            "requirement": requirement, "minimum": minimum,
-                                            "maximum": maximum})
-
-
-def range_text(minimum: int, maximum: int) -> str:
-    """What an Integer with a declared range must be."""
-    return f"in {minimum}..{maximum}"
+                limits: tuple[int, int] | None = None):
+    """A dataclass field carrying what the FMU declares: unit, description, requirement and,
+    for an Integer, its range (minimum, maximum), which the FMU declares and enforces."""
+    metadata = {"unit": unit, "description": description, "requirement": requirement}
+    if limits is not None:
+        metadata["limits"] = limits
+    return field(default=default, metadata=metadata)
 
 
 @dataclass(frozen=True)
@@ -94,7 +84,7 @@ class PlantParameters:
                                          POSITIVE)
     max_substeps_per_step: int = param_field(
         10000, "", "most RK4 sub-steps in one communication step: a step that needs more fails "
-        "before integrating (the bound on the work of one step)", minimum=1, maximum=INT32_MAX)
+        "before integrating (the bound on the work of one step)", limits=(1, 2**31 - 1))
 
     # -- derived geometry (formulas of docs/parameters.md) -------------------------------------
     @property
@@ -138,17 +128,11 @@ def check_value(name: str, value: float, requirement: str) -> None:
 
 
 def validate_fields(settings):
-    """Check every Real field of a param_field dataclass against its requirement and every
-    Integer field with a declared range against it; returns `settings` (Boolean fields and
-    Integers without a range are taken as they are)."""
+    """Check every Real field of a param_field dataclass against its requirement; returns
+    `settings` (Boolean and Integer fields are taken as they are)."""
     for f in fields(settings):
         if f.type in ("float", float):
             check_value(f.name, getattr(settings, f.name), f.metadata["requirement"])
-        elif f.type in ("int", int) and f.metadata.get("minimum") is not None:
-            value, minimum, maximum = getattr(settings, f.name), f.metadata["minimum"], \
-                f.metadata["maximum"]
-            if not minimum <= value <= maximum:
-                raise ParameterError(f.name, value, range_text(minimum, maximum))
     return settings
 
 

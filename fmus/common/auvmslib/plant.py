@@ -20,7 +20,7 @@ import numpy as np
 
 from . import noise
 from .dynamics import N_THRUSTERS, AuvmsDynamics, end_effector_kinematics
-from .parameters import INT32_MAX, NONNEGATIVE, PlantParameters, param_field, validate_fields, \
+from .parameters import NONNEGATIVE, PlantParameters, param_field, validate_fields, \
     validate_parameters
 from .signals import MEASURED_QUANTITIES, THRUSTS, TORQUES, names
 
@@ -37,6 +37,11 @@ STATE_SIZE = 26
 STATE_NAMES = (("x", "y", "psi", "q1", "q2", "xdot", "ydot", "r", "dq1", "dq2")
                + names(THRUSTS) + names(TORQUES)
                + tuple(f"sensor_{name}" for name in MEASURED_QUANTITIES))
+
+
+# The seeds an FMU accepts: the generator takes any integer, the FMUs the non-negative
+# fmi2Integers, so that a -1 meant as "random" (as in other tools) is refused, not a stream.
+SEED_LIMITS = (0, 2**31 - 1)
 
 
 class SimulationError(RuntimeError):
@@ -57,8 +62,8 @@ class PlantSettings:
     dist_tau1: float = param_field(0.0, "N.m", "constant external disturbance, joint 1 torque")
     dist_tau2: float = param_field(0.0, "N.m", "constant external disturbance, joint 2 torque")
     noise_enabled: bool = param_field(False, "", "sensor noise on/off")
-    noise_seed: int = param_field(1, "", "seed of the sensor-noise generator", minimum=0,
-                                  maximum=INT32_MAX)
+    noise_seed: int = param_field(1, "", "seed of the sensor-noise generator (each seed "
+                                  "its own stream)", limits=SEED_LIMITS)
     noise_pos_mean: float = param_field(0.0, "m", "mean of the noise on x_m, y_m")
     noise_pos_std: float = param_field(0.0, "m", "standard deviation of the noise on x_m, y_m",
                                        NONNEGATIVE)

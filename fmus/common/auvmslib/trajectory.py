@@ -80,7 +80,7 @@ class TrajectorySettings:
     """
 
     profile: int = param_field(int(Profile.LOOP), "", f"trajectory: {PROFILE_CHOICES}",
-                               minimum=int(min(Profile)), maximum=int(max(Profile)))
+                               limits=(int(min(Profile)), int(max(Profile))))
     circle_centre_x: float = param_field(2.0, "m", "centre of the circle (profile 2), x")
     circle_centre_y: float = param_field(0.5, "m", "centre of the circle (profile 2), y")
     circle_radius: float = param_field(0.5, "m", "radius of the circle (profile 2)", POSITIVE)

@@ -1,5 +1,5 @@
 /* fields.h: what the generated field tables say about each settings field (a member of one
-   of the structs of auvms_generated.h): its name, kind, place, requirement and range, as
+   of the structs of auvms_generated.h): its name, kind, place and requirement, as
    auvmslib.parameters.param_field records them in the dataclass field's metadata. */
 #ifndef AUVMS_FIELDS_H
 #define AUVMS_FIELDS_H
@@ -19,8 +19,6 @@ typedef struct AuvmsField {
     AuvmsFieldKind kind;     /* AUVMS_REAL: a double member; otherwise an int member */
     size_t offset;           /* offsetof the member in its struct */
     AuvmsRequirement requirement;
-    int has_range;           /* AUVMS_INTEGER with a declared range minimum..maximum */
-    int minimum, maximum;
 } AuvmsField;
 
 #endif /* AUVMS_FIELDS_H */

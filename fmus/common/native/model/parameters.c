@@ -86,14 +86,6 @@ int validate_fields(const void *settings, const AuvmsField *fields, size_t count
         if (f->kind == AUVMS_REAL) {
             const double value = *(const double *)((const char *)settings + f->offset);
             if (!check_value(f->name, value, f->requirement, message)) return 0;
-        } else if (f->kind == AUVMS_INTEGER && f->has_range) {
-            const int value = *(const int *)((const char *)settings + f->offset);
-            if (value < f->minimum || value > f->maximum) {
-                snprintf(message, AUVMS_MESSAGE_SIZE,
-                         "parameter %s = %d is invalid: it must be in %d..%d", f->name, value,
-                         f->minimum, f->maximum);
-                return 0;
-            }
         }
     }
     return 1;

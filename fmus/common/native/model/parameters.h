@@ -27,8 +27,7 @@ int check_value(const char *name, double value, AuvmsRequirement requirement,
                 char message[AUVMS_MESSAGE_SIZE]);
 
 /* validate_fields: check_value on every Real field of a settings struct (its generated
-   field table) and the declared range of every Integer field that has one; Boolean fields
-   and Integers without a range are taken as they are. 1 if all are valid. */
+   field table); Integer and Boolean fields are taken as they are. 1 if all are valid. */
 int validate_fields(const void *settings, const AuvmsField *fields, size_t count,
                     char message[AUVMS_MESSAGE_SIZE]);
 
