@@ -305,22 +305,27 @@ def test_plant_snapshot_restores_bit_identically(native):
     assert runs[0] == runs[1]
 
 
+def first_refusal(native, py, c, steps: int) -> str:
+    """Step both plants by 0.01 s until they refuse, which they must do at the same step
+    with the same message (Python raises SimulationError, C returns the message)."""
+    for _ in range(steps):
+        failure = native.plant_step(c, 0.01)
+        try:
+            py.step(0.01)
+        except SimulationError as error:
+            assert failure == str(error)
+            return failure
+        assert failure is None, f"C refused a step that Python took: {failure}"
+    raise AssertionError(f"neither plant refused a step in {steps}")
+
+
 def test_plant_refusals_leave_the_state_as_it_was(native):
     """An absurd joint disturbance (1e300 N m) drives the state to inf: both forms refuse
     the same step with the same message (Python raises SimulationError, C returns its
     message) and keep the state and time of the last good step."""
     settings = PlantSettings(dist_tau1=1e300, dist_tau2=-1e300)
     py, c = python_plant(PARAMS, settings), native.plant(PARAMS, settings)
-    failure = None
-    for _ in range(20):
-        failure = native.plant_step(c, 0.01)
-        try:
-            py.step(0.01)
-        except SimulationError as error:
-            assert failure == str(error)
-            break
-        assert failure is None, f"C refused a step that Python took: {failure}"
-    assert failure is not None
+    failure = first_refusal(native, py, c, 20)
     assert failure.startswith("non-finite state at t = 0.005 s in the step from t = 0 s to "
                               "t = 0.01 s (last finite state, at t = 0 s: x = ")
     time, x = native.plant_x(c)
@@ -345,15 +350,7 @@ def test_work_per_step_is_bounded_alike(native):
     for params, settings in cases:
         py, c = python_plant(params, settings), native.plant(params, settings)
         started = time.perf_counter()
-        failure = None
-        for _ in range(3):
-            failure = native.plant_step(c, 0.01)
-            try:
-                py.step(0.01)
-            except SimulationError as error:
-                assert failure == str(error)
-                break
-            assert failure is None
+        failure = first_refusal(native, py, c, 3)
         assert time.perf_counter() - started < 2.0  # refused before integrating
         assert "the plant needs more than 10000 RK4 sub-steps (max_substeps_per_step)" in \
             failure, failure

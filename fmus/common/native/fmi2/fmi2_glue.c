@@ -1015,17 +1015,27 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
     return fmi2OK;
 }
 
+/* The FMU state a serializing function was given (else refused). */
+static const StateObject *given_state(Instance *inst, const char *function,
+                                      fmi2FMUstate state)
+{
+    const StateObject *object;
+    if (!allowed(inst, ANY_STATE, function)) return NULL;
+    object = state_object(state);
+    if (object == NULL) {
+        refuse(inst, "%s: FMUstate is %s", function,
+               state == NULL ? "NULL" : "no FMU state of this FMU");
+    }
+    return object;
+}
+
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
     Instance *inst = instance_of(c);
     const StateObject *object;
     if (inst == NULL) return fmi2Error;
-    if (!allowed(inst, ANY_STATE, "fmi2SerializedFMUstateSize")) return fmi2Error;
-    object = state_object(FMUstate);
-    if (object == NULL) {
-        return refuse(inst, "fmi2SerializedFMUstateSize: FMUstate is %s",
-                      FMUstate == NULL ? "NULL" : "no FMU state of this FMU");
-    }
+    object = given_state(inst, "fmi2SerializedFMUstateSize", FMUstate);
+    if (object == NULL) return fmi2Error;
     if (size == NULL) return refuse(inst, "fmi2SerializedFMUstateSize: size is NULL");
     *size = object->size;
     return fmi2OK;
@@ -1037,12 +1047,8 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
     Instance *inst = instance_of(c);
     const StateObject *object;
     if (inst == NULL) return fmi2Error;
-    if (!allowed(inst, ANY_STATE, "fmi2SerializeFMUstate")) return fmi2Error;
-    object = state_object(FMUstate);
-    if (object == NULL) {
-        return refuse(inst, "fmi2SerializeFMUstate: FMUstate is %s",
-                      FMUstate == NULL ? "NULL" : "no FMU state of this FMU");
-    }
+    object = given_state(inst, "fmi2SerializeFMUstate", FMUstate);
+    if (object == NULL) return fmi2Error;
     if (serializedState == NULL) {
         return refuse(inst, "fmi2SerializeFMUstate: serializedState is NULL");
     }
