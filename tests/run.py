@@ -8,14 +8,15 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from orchestration.bootstrap import ensure_environment  # noqa: E402
 
-ensure_environment()
-
-import pytest  # noqa: E402
-
-from orchestration.build import build_all  # noqa: E402
-from orchestration.paths import PROJECT_ROOT  # noqa: E402
-
-build_all()
-sys.exit(pytest.main(["-p", "no:cacheprovider", str(PROJECT_ROOT / "tests"), *sys.argv[1:]]))
+# Guarded: a test's worker processes (spawned, e.g. tests/test_native_closed_loop.py) import
+# this file as their main module, and must not run the suite again.
+if __name__ == "__main__":
+    from orchestration.bootstrap import ensure_environment
+    ensure_environment()
+    import pytest
+    from orchestration.build import build_all
+    from orchestration.paths import PROJECT_ROOT
+    build_all()
+    sys.exit(pytest.main(["-p", "no:cacheprovider", str(PROJECT_ROOT / "tests"),
+                          *sys.argv[1:]]))
