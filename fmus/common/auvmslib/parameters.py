@@ -24,6 +24,8 @@ NONNEGATIVE = "nonnegative"
 FINITE = "finite"
 REQUIREMENT_TEXT = {POSITIVE: "a finite number > 0", NONNEGATIVE: "a finite number >= 0",
                     FINITE: "a finite number"}
+
+
 def param_field(default: float, unit: str, description: str, requirement: str = FINITE,
                 limits: tuple[int, int] | None = None):
     """A dataclass field carrying what the FMU declares: unit, description, requirement and,
