@@ -14,8 +14,8 @@ Each FMU holds
 - sources/: every C file the binaries are compiled from, flat (the generated numbers and
   variable table and the FMI 2.0 headers included), so that a tool on another platform
   compiles it with any C99 compiler;
-- resources/build.txt (the build's digest; the glue checks at fmi2Instantiate that the
-  host passes this FMU's resources folder) and documentation/README.md.
+- resources/build.txt (the build's GUID and digest: the glue checks at fmi2Instantiate that
+  the host passes this build's resources folder) and documentation/README.md.
 
 Flags: -O2 -std=c99 -ffp-contract=off, no link-time optimization (the bit-identity rules of
 fmus/common/native/model/README.md), warnings are errors. The GUID is derived from the
@@ -68,6 +68,9 @@ LIBRARIES = ("-lm",)
 BINARY_SUFFIX = {"linux64": ".so", "win64": ".dll"}
 COMPILERS = {"linux64": LINUX_COMPILER, "win64": WINDOWS_COMPILER}
 ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # every entry: reproducible archives
+# Names the build in the resources folder; the glue checks that the host passes a folder
+# whose note names its GUID (BUILD_NOTE in fmus/common/native/fmi2/resource.c).
+RESOURCE_NOTE = "resources/build.txt"
 
 
 class NativeBuildError(RuntimeError):
@@ -296,8 +299,8 @@ def build_native_fmu(model_name: str, platforms: list[str], digest: str) -> Path
     entries = {"modelDescription.xml": model_description(model_name, guid, c_files),
                **{entry: (stage / Path(entry).name).read_bytes() for entry in binaries},
                **{f"sources/{name}": content for name, content in sorted(texts.items())},
-               "resources/build.txt": (f"{model_name}, native build {guid}\nsource digest "
-                                       f"{digest}\n").encode(),
+               RESOURCE_NOTE: (f"{model_name}, native build {guid}\nsource digest "
+                               f"{digest}\n").encode(),
                "documentation/README.md": documentation(model_name, guid, platforms).encode()}
     NATIVE_FMU_DIR.mkdir(parents=True, exist_ok=True)
     target = native_fmu_path(model_name)

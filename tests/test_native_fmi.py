@@ -470,7 +470,7 @@ def test_instantiation_arguments_are_checked(library, tmp_path):
             (dict(resources=missing), "is not a folder of this FMU (there is no such folder)"),
             (dict(resources=b"http://example.org/resources"), "only file: URIs"),
             (dict(resources=library.resources_uri() + b"/../binaries"),
-             "not a folder named resources"),
+             "it holds no build.txt of this build"),
             (dict(name=""), "instanceName is missing")):
         name = kwargs.pop("name", f"{library.model}-refused")
         assert library.instantiate(name=name, **kwargs) is None, kwargs
@@ -488,6 +488,19 @@ def test_instantiation_arguments_are_checked(library, tmp_path):
     assert not library.functions["fmi2Instantiate"](b"x", 1, library.guid.encode(),
                                                      library.resources_uri(), None, 0, 0)
     assert library.functions["fmi2DoStep"](None, 0.0, H, 1) == ERROR  # NULL instance
+
+
+def test_the_resources_folder_must_be_this_builds(plant, tmp_path):
+    """A host may pass a copy of the resources folder (any path); one of another build (its
+    build.txt names another GUID) is refused."""
+    copy = tmp_path / "elsewhere" / "res"
+    shutil.copytree(plant.directory / "resources", copy)
+    fmu = plant.instantiate(resources=copy.as_uri().encode())
+    assert fmu is not None and fmu.call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0) == OK
+    note = copy / "build.txt"
+    note.write_text(note.read_text().replace(plant.guid, "{00000000-0000-0000-0000-0000}"))
+    assert plant.instantiate(name="other-build", resources=copy.as_uri().encode()) is None
+    assert "it holds no build.txt of this build" in plant.messages["other-build"][-1][1]
 
 
 @pytest.mark.parametrize("folder", ["plant ü copy", "100%", "a%20b", "with space"])

@@ -840,7 +840,7 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
                  "fmi2SetRealInputDerivatives")) {
         return fmi2Error;
     }
-    return refuse(inst, "fmi2SetRealInputDerivatives is not supported "
+    return refuse(inst, "fmi2SetRealInputDerivatives is not provided "
                   "(canInterpolateInputs = false)");
 }
 
@@ -854,7 +854,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     if (!allowed(inst, STEP_COMPLETE | TERMINATED | ERROR, "fmi2GetRealOutputDerivatives")) {
         return fmi2Error;
     }
-    return refuse(inst, "fmi2GetRealOutputDerivatives is not supported "
+    return refuse(inst, "fmi2GetRealOutputDerivatives is not provided "
                   "(MaxOutputDerivativeOrder = 0)");
 }
 

@@ -15,8 +15,10 @@
 
 #include "resource.h"
 
-/* The most of modelDescription.xml searched for the GUID. */
-#define DESCRIPTION_LIMIT (16L * 1024 * 1024)
+/* The file of the resources folder that names the build (orchestration/native_build.py
+   RESOURCE_NOTE), and the most of it read. */
+#define BUILD_NOTE "build.txt"
+#define BUILD_NOTE_LIMIT (64L * 1024)
 
 static int hex_digit(char c)
 {
@@ -91,27 +93,24 @@ static FILE *open_file(const char *path)
 }
 #endif
 
-/* Whether the file holds guid="<guid>" (a modelDescription.xml of this build). */
-static int declares_guid(const char *path, const char *guid)
+/* Whether the file holds the GUID (the build note of this build). */
+static int names_guid(const char *path, const char *guid)
 {
     FILE *file = open_file(path);
-    char *text = NULL, *pattern;
+    char *text = NULL;
     long length = -1;
     int found = 0;
     if (file == NULL) return 0;
     if (fseek(file, 0, SEEK_END) == 0) length = ftell(file);
-    if (length >= 0 && length <= DESCRIPTION_LIMIT && fseek(file, 0, SEEK_SET) == 0) {
+    if (length >= 0 && length <= BUILD_NOTE_LIMIT && fseek(file, 0, SEEK_SET) == 0) {
         text = malloc((size_t)length + 1);
     }
-    pattern = malloc(strlen(guid) + 8);
-    if (text != NULL && pattern != NULL) {
+    if (text != NULL) {
         length = (long)fread(text, 1, (size_t)length, file);
         text[length] = '\0';
-        sprintf(pattern, "guid=\"%s\"", guid);
-        found = strstr(text, pattern) != NULL;
+        found = strstr(text, guid) != NULL;
     }
     free(text);
-    free(pattern);
     fclose(file);
     return found;
 }
@@ -153,18 +152,18 @@ static char *local_path(char *uri, const char **reason)
 
 int resource_location_ok(const char *uri, const char *guid, char *problem, size_t size)
 {
-    const char *reason = NULL, *leaf;
-    char *copy, *path, *end, *description;
+    const char *reason = NULL;
+    char *copy, *path, *note;
     size_t length;
     if (uri == NULL) {
         snprintf(problem, size, "resource location is missing (fmuResourceLocation is NULL)");
         return 0;
     }
     copy = malloc(strlen(uri) + 1);
-    description = malloc(strlen(uri) + 32);
-    if (copy == NULL || description == NULL) {
+    note = malloc(strlen(uri) + sizeof "/" BUILD_NOTE);
+    if (copy == NULL || note == NULL) {
         free(copy);
-        free(description);
+        free(note);
         snprintf(problem, size, "out of memory");
         return 0;
     }
@@ -175,16 +174,13 @@ int resource_location_ok(const char *uri, const char *guid, char *problem, size_
         while (length > 1 && (path[length - 1] == '/' || path[length - 1] == '\\')) {
             path[--length] = '\0';
         }
-        end = path + length;
-        for (leaf = end; leaf > path && leaf[-1] != '/' && leaf[-1] != '\\'; leaf--) continue;
         if (!is_folder(path)) {
             reason = "there is no such folder";
-        } else if (strcmp(leaf, "resources") != 0) {
-            reason = "it is not a folder named resources";
         } else {
-            sprintf(description, "%.*smodelDescription.xml", (int)(leaf - path), path);
-            if (!declares_guid(description, guid)) {
-                reason = "the modelDescription.xml beside it is not this FMU's (another GUID)";
+            sprintf(note, "%s/" BUILD_NOTE, path);
+            if (!names_guid(note, guid)) {
+                reason = "it holds no " BUILD_NOTE " of this build: another FMU's or build's "
+                         "resources";
             }
         }
     }
@@ -193,6 +189,6 @@ int resource_location_ok(const char *uri, const char *guid, char *problem, size_
                  reason);
     }
     free(copy);
-    free(description);
+    free(note);
     return reason == NULL;
 }

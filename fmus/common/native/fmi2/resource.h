@@ -1,9 +1,10 @@
 /* resource.h: the check of fmi2Instantiate's fmuResourceLocation, the URI of the unzipped
    FMU's resources folder. Accepted: a file: URI (file:///path, file:/path,
    file://localhost/path; on Windows file:///C:/path and file://server/share/path for a
-   UNC path), percent-decoded (UTF-8), naming an existing folder `resources` beside a
-   modelDescription.xml that declares this build's GUID. The native FMUs read nothing from
-   it; the check catches a host that mixes up FMUs. */
+   UNC path), percent-decoded (UTF-8), naming an existing folder that holds this build's
+   resources: its build.txt (written by orchestration/native_build.py) names this build's
+   GUID. The native FMUs read nothing else from it; the check catches a host that mixes up
+   FMUs or builds. */
 #ifndef AUVMS_RESOURCE_H
 #define AUVMS_RESOURCE_H
 
