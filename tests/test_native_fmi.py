@@ -297,7 +297,7 @@ def test_the_work_of_a_step_is_bounded(plant, parameters):
 def test_non_finite_initial_outputs_are_an_error_at_initialization(plant):
     fmu = plant.prefix("M", r0=1e300)  # a finite state whose kinetic energy overflows
     refused(fmu, fmu.call("fmi2ExitInitializationMode"), "non-finite output kinetic_energy "
-            "at t = 0 s")
+            "= inf at t = 0 s")
 
 
 def test_a_raised_bound_takes_the_step(plant):
@@ -322,8 +322,8 @@ def test_a_diverging_step_is_an_error_and_the_state_stays(plant):
 def test_non_finite_outputs_are_an_error(libraries, model):
     fmu = libraries[model].prefix("C")
     assert fmu.set(x_m=1e308, xd=-1e308) == OK
-    refused(fmu, fmu.do_step(0.0, H), "non-finite output", "at t = 0.01 s (inputs xd = "
-            "-1e+308", "x_m = 1e+308")
+    refused(fmu, fmu.do_step(0.0, H), "non-finite output", "at t = 0.01 s (largest inputs: "
+            "xd = -1e+308, x_m = 1e+308, ")
     assert fmu.get("thrust_cmd_1") == [0.0]  # nothing published
 
 

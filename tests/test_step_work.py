@@ -35,11 +35,18 @@ def refusal(fmu_file, parameters: dict) -> tuple[str, float]:
     raise AssertionError(f"no step with {parameters} was refused")
 
 
+def model_message(text: str) -> str:
+    """The model's own words in a refused step's message (the FMUs may name the function
+    first, as docs/fmi-behaviour.md has it: 'fmi2DoStep: ...')."""
+    return text.removeprefix("fmi2DoStep: ")
+
+
 @pytest.mark.parametrize("case", CASES)
 def test_both_plant_fmus_refuse_the_same_step_with_the_same_message(case):
     python, python_seconds = refusal(fmu_path("AuvmsPlant"), CASES[case])
     native, native_seconds = refusal(native_fmu_path("AuvmsPlant"), CASES[case])
-    assert python == native
+    assert model_message(python) == model_message(native)
+    assert native.startswith("fmi2DoStep: ")
     fragment = "non-finite state at t = 0.005 s" if case == "diverge" else \
         "needs more than 10000 RK4 sub-steps (max_substeps_per_step)"
     assert fragment in native

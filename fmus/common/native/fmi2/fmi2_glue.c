@@ -209,23 +209,46 @@ static int create_model(Instance *inst, void *model, const double *values,
                             message);
 }
 
-/* The first non-finite entry of outputs as a message (with the inputs), or 0 if none. */
+/* Whether input a sorts after input b in the message's order: larger |value| first, then
+   (as Python's sorted(..., reverse=True) of (|value|, name)) the larger name. */
+static int shown_before(const Instance *inst, size_t a, size_t b)
+{
+    const FmuDescription *d = &FMU_DESCRIPTION;
+    const double va = fabs(inst->values[d->first_input + a]);
+    const double vb = fabs(inst->values[d->first_input + b]);
+    if (va != vb) return va > vb;
+    return strcmp(d->variables[d->first_input + a].name,
+                  d->variables[d->first_input + b].name) > 0;
+}
+
+/* The first non-finite entry of outputs as a message, with the three largest inputs (the
+   pythonfmu FMUs' words), or 0 if all are finite. */
 static int non_finite_output(const Instance *inst, const double *outputs, double t,
                              char *message, size_t size)
 {
     const FmuDescription *d = &FMU_DESCRIPTION;
-    char text[FMU_TEXT_SIZE];
-    size_t i, used;
+    char repr[PY_REPR_SIZE];
+    size_t i, k, used, shown[3], count = 0;
     for (i = 0; i < d->output_count && isfinite(outputs[i]); i++) continue;
     if (i == d->output_count) return 0;
-    used = (size_t)snprintf(message, size, "non-finite output %s at t = %s s",
-                            d->variables[d->first_output + i].name, fmu_time_text(t, text));
-    for (i = 0; i < d->input_count && used < size; i++) {
-        used += (size_t)snprintf(message + used, size - used, "%s%s = %s",
-                                 i == 0 ? " (inputs " : ", ", d->variables[d->first_input + i].name,
-                                 fmu_time_text(inst->values[d->first_input + i], text));
+    used = (size_t)snprintf(message, size, "non-finite output %s = %s at t = %.17g s",
+                            d->variables[d->first_output + i].name,
+                            py_repr(outputs[i], repr), t);
+    for (k = 0; k < d->input_count; k++) {  /* the three largest, in order */
+        size_t at = count < 3 ? count++ : 3;
+        while (at > 0 && shown_before(inst, k, shown[at - 1])) {
+            if (at < 3) shown[at] = shown[at - 1];
+            at--;
+        }
+        if (at < 3) shown[at] = k;
     }
-    if (d->input_count > 0 && used < size) snprintf(message + used, size - used, ")");
+    for (k = 0; k < count && used < size; k++) {
+        const size_t vr = d->first_input + shown[k];
+        used += (size_t)snprintf(message + used, size - used, "%s%s = %g",
+                                 k == 0 ? " (largest inputs: " : ", ", d->variables[vr].name,
+                                 inst->values[vr]);
+    }
+    if (count > 0 && used < size) snprintf(message + used, size - used, ")");
     return 1;
 }
 
@@ -720,9 +743,12 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     memcpy(inst->saved_state, state, state_size);
     message[0] = '\0';
     if (!FMU_MODEL.step(inst->model, &inst->values[d->first_input], t, h, inst->outputs,
-                        message)
-        || non_finite_output(inst, inst->outputs, t + h, message, sizeof message)) {
+                        message)) {
         memcpy(state, inst->saved_state, state_size);  /* the step is undone */
+        return refuse(inst, "fmi2DoStep: %s", message);  /* the model says what happened */
+    }
+    if (non_finite_output(inst, inst->outputs, t + h, message, sizeof message)) {
+        memcpy(state, inst->saved_state, state_size);
         return refuse(inst, "%s", message);
     }
     memcpy(&inst->values[d->first_output], inst->outputs, d->output_count * sizeof(double));
