@@ -45,8 +45,7 @@ from auvmslib.signals import UNIT_DEFINITIONS
 
 from orchestration.native_codegen import (GUID_SOURCE, LOG_CATEGORIES, fmu_files,
                                           fmu_guid_source, generated_files)
-from orchestration.paths import LIBRARY_DIR, NATIVE_DIR, NATIVE_FMU_DIR, PROJECT_ROOT, \
-    native_fmu_path
+from orchestration.paths import LIBRARY_DIR, NATIVE_DIR, NATIVE_FMU_DIR, PROJECT_ROOT
 
 NATIVE_SOURCE_DIR = LIBRARY_DIR / "native"
 SHARED_DIRS = (NATIVE_SOURCE_DIR / "model", NATIVE_SOURCE_DIR / "fmi2")
@@ -75,6 +74,11 @@ RESOURCE_NOTE = "resources/build.txt"
 
 class NativeBuildError(RuntimeError):
     """A native FMU could not be built; the message says why and what to do."""
+
+
+def native_fmu_path(model_name: str) -> Path:
+    """build/fmus/native/<model_name>.fmu, the native form of the FMU."""
+    return NATIVE_FMU_DIR / f"{model_name}.fmu"
 
 
 # -- what goes into an FMU ------------------------------------------------------------

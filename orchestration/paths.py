@@ -13,6 +13,7 @@ LIBRARY_DIR = PROJECT_ROOT / "fmus" / "common"
 LIBRARY_PACKAGES = ("auvmslib", "auvmsfmi")
 BUILD_DIR = PROJECT_ROOT / "build"
 FMU_DIR = BUILD_DIR / "fmus"
+# The native (Python-free) FMUs, <ModelName>.fmu, when they are built.
 NATIVE_FMU_DIR = FMU_DIR / "native"
 NATIVE_DIR = BUILD_DIR / "native"
 SSP_DIR = BUILD_DIR / "ssp"
@@ -26,11 +27,6 @@ PLANT_REFERENCE_CSV = PROJECT_ROOT / "fmus" / "plant" / "reference" / "AuvmsPlan
 def fmu_path(model_name: str) -> Path:
     """build/fmus/<model_name>.fmu."""
     return FMU_DIR / f"{model_name}.fmu"
-
-
-def native_fmu_path(model_name: str) -> Path:
-    """build/fmus/native/<model_name>.fmu, the native (C) form of the FMU."""
-    return NATIVE_FMU_DIR / f"{model_name}.fmu"
 
 
 def ssp_path(controller: str) -> Path:

@@ -26,7 +26,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.logging import addLoggerProxy
 
 from fmu_helpers import extracted
-from orchestration.paths import native_fmu_path
+from orchestration.native_build import native_fmu_path
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 _names = itertools.count()

@@ -11,7 +11,8 @@ import numpy as np
 
 from auvmslib.interface import MODELS
 from orchestration.metrics import controller_metrics
-from orchestration.paths import native_fmu_path, ssp_path
+from orchestration.native_build import native_fmu_path
+from orchestration.paths import ssp_path
 from orchestration.runs import simulate_system
 
 COMPARED = ("plant.ee_x", "plant.ee_y", "plant.x", "plant.y", "plant.psi", "plant.q1",

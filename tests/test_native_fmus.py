@@ -19,7 +19,8 @@ from fmpy.validation import validate_fmu
 
 from auvmslib.interface import MODELS, fmu_variables
 from orchestration import native_build
-from orchestration.paths import fmu_path, native_fmu_path
+from orchestration.native_build import native_fmu_path
+from orchestration.paths import fmu_path
 
 MODEL_NAMES = sorted(MODELS)
 MINGW = native_build.WINDOWS_COMPILER

@@ -29,8 +29,8 @@ from cosim_helpers import (BARE_ENVIRONMENT, CONTROLLER_STARTS, HOST_SOURCE, PLA
                            merged, run_c_host, run_fmpy)
 from native_systems import native_archive
 from orchestration.build import _fmi2_headers
-from orchestration.native_build import MINGW_INSTALL, WINDOWS_COMPILER
-from orchestration.paths import BUILD_DIR, native_fmu_path
+from orchestration.native_build import MINGW_INSTALL, WINDOWS_COMPILER, native_fmu_path
+from orchestration.paths import BUILD_DIR
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
 from test_libcosim import LIBCOSIM_RUN

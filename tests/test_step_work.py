@@ -13,7 +13,8 @@ import time
 import pytest
 
 from fmu_helpers import RecordedFmu
-from orchestration.paths import PROJECT_ROOT, fmu_path, native_fmu_path
+from orchestration.native_build import native_fmu_path
+from orchestration.paths import PROJECT_ROOT, fmu_path
 
 H = 0.01
 CASES = {"dist_tau1": dict(dist_tau1=1e6), "h_max": dict(h_max=1e-9),
