@@ -4,6 +4,9 @@ system (build/ssp/auvms_<controller>.ssp) with each FMU replaced by its native f
 processes return little)."""
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -29,6 +32,39 @@ def native_archive(controller: str, folder: Path) -> Path:
                 else original.read(entry)
             copy.writestr(entry, data)
     return target
+
+
+# libcosim in a child process (two FMU hosts in one process would share pythonfmu's
+# interpreter): run an unpacked archive's description, print the plant's last outputs.
+LIBCOSIM_RUN = """
+import json, sys
+from fmpy import read_model_description
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+log_output_level(CosimLogLevel.ERROR)
+folder, ssd, steps = sys.argv[1], sys.argv[2], int(sys.argv[3])
+execution = CosimExecution.from_ssp_file(f"{folder}/{ssd}")
+observer = CosimObserver.create_last_value()
+execution.add_observer(observer)
+execution.step(steps)
+index = execution.slave_index_from_instance_name("plant")
+values = {}
+for v in read_model_description(f"{folder}/resources/AuvmsPlant.fmu").modelVariables:
+    if v.type == "Real" and v.causality == "output":
+        values["plant." + v.name] = observer.last_real_values(index, [v.valueReference])[0]
+print(json.dumps(values), flush=True)
+"""
+
+
+def libcosim_plant_outputs(folder: Path, ssd: str, steps: int) -> dict[str, float]:
+    """The plant's outputs after `steps` communication steps of libcosim on the unpacked
+    archive `folder` (its description `ssd`)."""
+    run = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(folder), ssd, str(steps)],
+                         capture_output=True, text=True, timeout=300)
+    lines = [line for line in run.stdout.splitlines() if line.startswith("{")]
+    assert lines, f"libcosim printed no values (exit {run.returncode}): {run.stderr[-2000:]}"
+    return json.loads(lines[-1])
 
 
 def compared_run(ssp: Path, scenario: str, stop_time: float) -> dict:

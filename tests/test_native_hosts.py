@@ -9,7 +9,6 @@
   the shipped binary."""
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import subprocess
@@ -27,13 +26,12 @@ from auvmslib.interface import CONTROLLERS as REGISTRY, MODELS
 from cosim_helpers import (BARE_ENVIRONMENT, CONTROLLER_STARTS, HOST_SOURCE, PLANT_STARTS,
                            CoSimulation, Instance, closed_loop, host_description, host_results,
                            merged, run_c_host, run_fmpy)
-from native_systems import native_archive
+from native_systems import libcosim_plant_outputs, native_archive
 from orchestration.build import _fmi2_headers
 from orchestration.native_build import MINGW_INSTALL, WINDOWS_COMPILER, native_fmu_path
 from orchestration.paths import BUILD_DIR
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
-from test_libcosim import LIBCOSIM_RUN
 
 CONTROLLERS = tuple(c.model.name for c in REGISTRY.values())
 WINE_INSTALL = "apt-get install wine wine64"
@@ -163,12 +161,7 @@ def test_libcosim_runs_a_native_ssp_as_our_master(tmp_path, controller):
     folder = tmp_path / controller
     with zipfile.ZipFile(native_archive(controller, tmp_path)) as archive:
         archive.extractall(folder)
-    steps = round(LIBCOSIM_STOP_TIME / 0.01)
-    run = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(folder), str(steps)],
-                         capture_output=True, text=True, timeout=300)
-    lines = [line for line in run.stdout.splitlines() if line.startswith("{")]
-    assert lines, f"libcosim printed no values (exit {run.returncode}): {run.stderr[-2000:]}"
-    theirs = json.loads(lines[-1])
+    theirs = libcosim_plant_outputs(folder, "paper.ssd", round(LIBCOSIM_STOP_TIME / 0.01))
     with SspSystem(folder) as system:
         ours = simulate(system, parameter_set="paper", stop_time=LIBCOSIM_STOP_TIME,
                         progress=False)[-1]
