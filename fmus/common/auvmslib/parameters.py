@@ -84,6 +84,9 @@ class PlantParameters:
     h_max: float = param_field(0.005, "s", "longest internal RK4 sub-step", POSITIVE)
     max_turn_per_substep: float = param_field(0.02, "rad", "longest rotation of any body in one sub-step",
                                          POSITIVE)
+    max_substeps_per_step: int = param_field(
+        10000, "", "most RK4 sub-steps in one communication step: a step that needs more fails "
+        "before integrating (the bound on the work of one step)", limits=(1, 2**31 - 1))
 
     # -- derived geometry (formulas of docs/parameters.md) -------------------------------------
     @property

@@ -7,7 +7,7 @@
 #include <stddef.h>
 
 /* Room for the one-line messages of refused values and failed steps. */
-#define AUVMS_MESSAGE_SIZE 256
+#define AUVMS_MESSAGE_SIZE 512
 
 typedef enum AuvmsFieldKind { AUVMS_REAL, AUVMS_INTEGER, AUVMS_BOOLEAN } AuvmsFieldKind;
 
