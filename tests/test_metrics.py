@@ -13,7 +13,7 @@ from orchestration import figures, metrics
 from orchestration.metrics import (EVERY_STEP, PAPER_SAMPLING, PAPER_TABLE_IV, Sampling,
                                    control_input_norm, controller_metrics, error_statistics,
                                    measured_error, true_error)
-from orchestration.atomic import atomic_output_dir
+from orchestration.atomic import RESULTS_MARKER, atomic_output_dir
 from orchestration.report import CSV_HEADER, write_report
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -237,11 +237,11 @@ def test_atomic_output_dir_replaces_previous_results_only_on_success(tmp_path):
             (staging / "new.txt").write_text("new")
             raise KeyboardInterrupt
     assert [p.name for p in tmp_path.iterdir()] == ["results"]
-    assert [p.name for p in final.iterdir()] == ["old.txt"]
+    assert sorted(p.name for p in final.iterdir()) == [RESULTS_MARKER, "old.txt"]
     with atomic_output_dir(final) as staging:
         (staging / "new.txt").write_text("new")
     assert [p.name for p in tmp_path.iterdir()] == ["results"]
-    assert [p.name for p in final.iterdir()] == ["new.txt"]
+    assert sorted(p.name for p in final.iterdir()) == [RESULTS_MARKER, "new.txt"]
 
 
 # --- figures ---------------------------------------------------------------------------------
