@@ -31,8 +31,10 @@ LAYERS = {
     # The orchestration. Ground floor: paths, errors, atomic writes, the environment.
     "orchestration": 10, "orchestration.paths": 10, "orchestration.errors": 10,
     "orchestration.atomic": 10, "orchestration.bootstrap": 10,
+    "orchestration.interrupt": 10, "orchestration.scratch": 10, "orchestration.workers": 10,
     # SSP systems: format, results; reader; master and builder.
     "orchestration.ssp": 11, "orchestration.ssp.format": 11, "orchestration.ssp.results": 11,
+    "orchestration.ssp.archive": 11,
     "orchestration.ssp.reader": 12,
     "orchestration.ssp.master": 13, "orchestration.ssp.builder": 13,
     "orchestration.build": 14, "orchestration.native_codegen": 14,

@@ -20,6 +20,15 @@ inputs as set for the step that starts there. The order in which components step
 communication step does not affect the results. Multi-rate step hints (osp:StepSizeHint other
 than the step) raise SspUnsupported.
 
+Before anything is instantiated, plan_run() checks the request: the times (a step that fits
+the run a whole number of times), the size of the results table (at most MAX_RESULT_BYTES in
+memory: a run of 1e9 s is refused, not attempted), and every override (typed by its FMU
+variable, reader.typed_value; a parameter, or an input that no connection feeds).
+
+Stopping: the loop tests orchestration.interrupt.STOP once per communication step and ends the
+run with Interrupted when a signal asked for it (never inside an FMU's code). simulate() turns
+SIGINT, SIGTERM and SIGHUP into such requests while it runs, unless its caller does already.
+
 Instrumentation: simulate(..., instrument=f) runs every FMI function of the stepping loop as
 f(component name, FMI function name, function) returns it (e.g. timed; the benchmark does).
 """
@@ -27,13 +36,17 @@ from __future__ import annotations
 
 import ctypes
 import math
+import os
 import sys
 import time
 from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from fmpy import platform as FMU_PLATFORM
+from fmpy import sharedLibraryExtension
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
                        fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
@@ -42,28 +55,41 @@ from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
 from fmpy.fmi2 import calloc, free
 from fmpy.logging import addLoggerProxy
 
+from orchestration import interrupt
 from orchestration.errors import SspError, SspSimulationError, SspUnsupported
 from orchestration.ssp.format import DEFAULT_SSD
-from orchestration.ssp.reader import Component, SspSystem
+from orchestration.ssp.reader import Component, SspSystem, typed_value
 
 # Types the master exchanges and records, with their ctypes and numpy types.
 EXCHANGED_TYPES = {"Real": (fmi2Real, np.float64), "Integer": (fmi2Integer, np.int32),
                    "Boolean": (fmi2Boolean, np.bool_)}
 PROGRESS_INTERVAL_S = 1.0
+# The results table a run may hold in memory (rows x columns x 8 bytes).
+MAX_RESULT_BYTES = 1 << 30
 # instrument(component name, FMI function name, function) -> the function the loop calls.
 Instrument = Callable[[str, str, Callable], Callable]
 
 
-def simulate(system: SspSystem, parameter_set: str | None = None,
+@dataclass(frozen=True)
+class RunPlan:
+    """A checked run request: its times, the values to set (the parameter set's, then the
+    overrides, typed) and the size of its results table."""
+
+    start: float
+    stop: float
+    step: float
+    n_steps: int
+    rows: int
+    columns: int
+    values: dict
+
+
+def plan_run(system: SspSystem, parameter_set: str | None = None,
              parameters: dict | None = None, start_time: float | None = None,
              stop_time: float | None = None, step_size: float | None = None,
-             output_interval: int = 1, record_inputs: bool = False,
-             progress: bool | None = None, instrument: Instrument | None = None) -> np.ndarray:
-    """Run `system`; returns a structured array with a 'time' field and one
-    'component.variable' field per output (and per input with record_inputs), one row every
-    output_interval steps plus the last. Start, stop and step default to the system's
-    DefaultExperiment; progress=None: a progress line on stderr when it is a terminal;
-    instrument: see the module docstring."""
+             output_interval: int = 1, record_inputs: bool = False) -> RunPlan:
+    """Check a run of `system` (arguments as simulate()) before anything is instantiated;
+    SspError names the first problem."""
     start = system.start_time if start_time is None else float(start_time)
     stop = system.stop_time if stop_time is None else stop_time
     step = system.step_size if step_size is None else step_size
@@ -77,13 +103,31 @@ def simulate(system: SspSystem, parameter_set: str | None = None,
         raise SspError(f"step size {step!r} refused: it must be a finite number > 0")
     if not (math.isfinite(stop) and stop > start):
         raise SspError(f"stop time {stop!r} refused: it must be after the start time {start!r}")
-    n_steps = round((stop - start) / step)
-    if n_steps < 1 or abs(start + n_steps * step - stop) > 1e-9 * max(1.0, abs(stop)):
-        raise SspError(f"stop time {stop!r} is not a whole number of steps of {step!r} "
-                       f"after {start!r}")
+    if step > stop - start:
+        raise SspError(f"step {step:g} s is longer than the run ({stop - start:g} s from "
+                       f"{start:g} s)")
     if not (isinstance(output_interval, int) and output_interval >= 1):
         raise SspError(f"output_interval {output_interval!r} refused: it must be an "
                        "integer >= 1")
+    columns = 1 + sum(1 for c in system.components.values() for v in c.variables.values()
+                      if v.type in EXCHANGED_TYPES and (v.causality == "output" or record_inputs
+                      and f"{c.name}.{v.name}" in system.fed_inputs))
+    steps = (stop - start) / step
+    if not math.isfinite(steps):
+        raise SspError(f"the run from {start:g} s to {stop:g} s in steps of {step:g} s has "
+                       "more steps than a float can count: shorten the run or lengthen the "
+                       "step")
+    rows = steps / output_interval + 2
+    if rows * columns * 8 > MAX_RESULT_BYTES:
+        raise SspError(f"the run from {start:g} s to {stop:g} s in steps of {step:g} s has "
+                       f"{steps:.3g} steps: its results ({rows:.3g} rows x {columns} columns) "
+                       f"would need {_bytes(rows * columns * 8)} of memory, more than the "
+                       f"{_bytes(MAX_RESULT_BYTES)} a run may hold: shorten the run or "
+                       "lengthen the step")
+    n_steps = round(steps)
+    if n_steps < 1 or abs(start + n_steps * step - stop) > 1e-9 * max(1.0, abs(stop)):
+        raise SspError(f"stop time {stop!r} is not a whole number of steps of {step!r} "
+                       f"after {start!r}")
     for component in system.components.values():
         hint = component.step_size_hint
         if hint is not None and not math.isclose(hint, step, rel_tol=1e-12):
@@ -92,16 +136,49 @@ def simulate(system: SspSystem, parameter_set: str | None = None,
                                  "supported)")
     values = system.parameter_values(parameter_set)
     for key, value in (parameters or {}).items():
-        component, variable = system.resolve(key, "parameter override")
-        if variable.causality not in ("parameter", "input") or \
-                variable.variability == "constant":
-            raise SspError(f"parameter override '{key}': not a parameter or input "
-                           f"(causality {variable.causality})")
-        values[key] = value
-    run = _Run(system, start, step, n_steps, output_interval, record_inputs,
-               sys.stderr.isatty() if progress is None else progress, instrument)
-    return run.execute(values)
+        values[key] = check_override(system, key, value)
+    n_rows = n_steps // output_interval + 1 + (1 if n_steps % output_interval else 0)
+    return RunPlan(start, stop, step, n_steps, n_rows, columns, values)
 
+
+def check_override(system: SspSystem, key: str, value):
+    """`value` typed for the variable 'component.variable' of `key`, which must be a
+    parameter or an input that no connection feeds; SspError otherwise."""
+    component, variable = system.resolve(key, "parameter override")
+    if variable.causality not in ("parameter", "input") or variable.variability == "constant":
+        raise SspError(f"parameter override '{key}': not a parameter or input "
+                       f"(causality {variable.causality})")
+    source = system.fed_inputs.get(key)
+    if source is not None:
+        raise SspError(f"parameter override '{key}': the input is fed by {source}, which "
+                       "overwrites it at every step: set a parameter instead")
+    return typed_value(variable, value, key)
+
+
+def simulate(system: SspSystem, parameter_set: str | None = None,
+             parameters: dict | None = None, start_time: float | None = None,
+             stop_time: float | None = None, step_size: float | None = None,
+             output_interval: int = 1, record_inputs: bool = False,
+             progress: bool | None = None, instrument: Instrument | None = None) -> np.ndarray:
+    """Run `system`; returns a structured array with a 'time' field and one
+    'component.variable' field per output (and per input with record_inputs), one row every
+    output_interval steps plus the last. Start, stop and step default to the system's
+    DefaultExperiment; parameters: 'component.variable' -> value (text or a Python value,
+    typed by the variable); progress=None: a progress line on stderr when it is a terminal;
+    instrument: see the module docstring."""
+    plan = plan_run(system, parameter_set, parameters, start_time, stop_time, step_size,
+                    output_interval, record_inputs)
+    run = _Run(system, plan.start, plan.step, plan.n_steps, output_interval, record_inputs,
+               sys.stderr.isatty() if progress is None else progress, instrument)
+    with interrupt.stop_on_signals():
+        return run.execute(plan.values)
+
+
+def _bytes(n: float) -> str:
+    for unit, scale in (("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{n:.0f} bytes"
 
 
 class _Run:
@@ -113,6 +190,7 @@ class _Run:
         self.system, self.start, self.step, self.n_steps = system, start, step, n_steps
         self.output_interval, self.progress = output_interval, progress
         self.instrument = instrument
+        self._line_open = False     # a progress line without its newline yet
         self.components = list(system.components.values())
         # The latest warnings and errors each instance logged (for the error message).
         self.messages: dict[str, deque] = {}
@@ -137,8 +215,10 @@ class _Run:
         return callbacks
 
     def _failure(self, component: Component, action: str, error: Exception) -> SspSimulationError:
+        # The FMU's own words, each error it logged once, in order (its message is the
+        # explanation; the status alone says nothing).
         errors = [text for status, text in self.messages.get(component.name, []) if status >= 3]
-        detail = errors[-1] if errors else str(error)
+        detail = "; ".join(dict.fromkeys(errors)) if errors else str(error)
         return SspSimulationError(f"component '{component.name}' ({component.model_name}) "
                                   f"failed {action}: {' '.join(detail.split())}")
 
@@ -231,6 +311,7 @@ class _Run:
         initialized = []
         try:
             for component in self.components:
+                interrupt.check()
                 self.fmus[component.name] = self._instantiate(component)
             self._apply(values)
             for component in self.components:
@@ -250,7 +331,10 @@ class _Run:
             start, step, n_steps, interval = self.start, self.step, self.n_steps, \
                 self.output_interval
             step_calls, exchange, record = self.step_calls, self._exchange, self._record
+            stop = interrupt.STOP
             for k in range(n_steps):
+                if stop.signal:
+                    raise interrupt.Interrupted(stop.signal)
                 t = start + k * step
                 for component, do_step, handle in step_calls:
                     status = do_step(handle, t, step, fmi2True)
@@ -269,6 +353,9 @@ class _Run:
                 self._show_progress(self.start + self.n_steps * self.step,
                                     time.monotonic() - started, end="\n")
         finally:
+            if self._line_open:
+                print(file=sys.stderr, flush=True)
+                self._line_open = False
             self._free(initialized)
         return self._to_structured(table)
 
@@ -280,9 +367,17 @@ class _Run:
 
     def _instantiate(self, component: Component) -> FMU2Slave:
         description = component.model_description
-        fmu = FMU2Slave(guid=description.guid, unzipDirectory=str(component.unzip_dir),
-                        modelIdentifier=description.coSimulation.modelIdentifier,
-                        instanceName=component.name)
+        working_dir = os.getcwd()
+        try:
+            fmu = FMU2Slave(guid=description.guid, unzipDirectory=str(component.unzip_dir),
+                            modelIdentifier=description.coSimulation.modelIdentifier,
+                            instanceName=component.name)
+        except Exception as error:  # ctypes' OSError, or FMPy's Exception, naming the file
+            os.chdir(working_dir)   # FMPy 0.3 leaves it in the binaries' folder on failure
+            library = f"binaries/{FMU_PLATFORM}/{component.model_name}{sharedLibraryExtension}"
+            reason = " ".join(str(error).split())
+            raise SspSimulationError(f"component '{component.name}' ({component.source}): "
+                                     f"cannot load {library}: {reason}") from None
         try:
             fmu.instantiate(callbacks=self._callbacks)
         except Exception as error:  # FMPy raises plain Exception when instantiation fails
@@ -357,6 +452,7 @@ class _Run:
         rate = f", {done / elapsed:.2f}x real time" if elapsed > 0 else ""
         print(f"\r[ssp] {self.system.name}: t = {t:.2f} s of {self.start + total:.2f} s "
               f"({100 * done / total:.0f} %){rate}", end=end, file=sys.stderr, flush=True)
+        self._line_open = not end
 
     def _free(self, initialized: list[Component]) -> None:
         for component in initialized:

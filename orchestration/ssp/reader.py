@@ -19,17 +19,28 @@ Parameter sets follow libcosim (src/cosim/ssp/ssp_loader.cpp): the sets of a sys
 names of the ssv:ParameterSets bound to its components; choosing set "paper" applies, on every
 component, each binding whose set is named "paper", in document order; choosing none applies
 each component's first binding (libcosim's default set "").
+
+Files: every source (FMU, parameter set) must lie inside the archive or folder, after
+resolving `..` and symbolic links, unless the caller opts in with
+allow_external_sources=True (the command line's --allow-external-sources); a file outside is
+refused before it is opened. An archive is read safely (orchestration/ssp/archive.py) and
+only what the system references is extracted, into a locked temporary folder
+(orchestration/scratch.py) that close() removes (or, failing that, the object's finalizer or
+the next process). Each FMU must carry its binary for this platform.
 """
 from __future__ import annotations
 
-import shutil
-import tempfile
-import zipfile
+import math
+import os
+import posixpath
+import weakref
 from dataclasses import dataclass, field
+from decimal import Decimal, InvalidOperation
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
-from fmpy import extract, read_model_description
+from fmpy import platform as FMU_PLATFORM
+from fmpy import read_model_description, sharedLibraryExtension
 from lxml import etree
 
 from orchestration.errors import SspError, SspUnsupported
@@ -37,6 +48,12 @@ from orchestration.paths import LIBRARY_DIR, LIBRARY_PACKAGES
 from orchestration.ssp.format import (DEFAULT_SSD, FMU_COMPONENT_TYPE, NS, OSP_ANNOTATION_TYPE,
                                       PARAMETER_SET_TYPE, base_unit, prefixed, qualified,
                                       validate_against_schema)
+from orchestration import scratch
+from orchestration.ssp.archive import Archive
+
+# fmi2Integer is a 32-bit int.
+INTEGER_RANGE = (-2**31, 2**31 - 1)
+EXTERNAL_SOURCES_HINT = "--allow-external-sources permits it"
 
 
 def _check_bundled_library(unzip_dir: Path, what: str) -> None:
@@ -74,6 +91,61 @@ class Variable:
     causality: str
     variability: str
     unit: str | None
+    minimum: str | None = None          # as declared in the modelDescription
+    maximum: str | None = None
+
+    @property
+    def integer_range(self) -> tuple[int, int]:
+        """The values an Integer may take: the declared min..max within fmi2Integer's."""
+        low, high = INTEGER_RANGE
+        try:
+            low = max(low, int(self.minimum)) if self.minimum is not None else low
+            high = min(high, int(self.maximum)) if self.maximum is not None else high
+        except ValueError:
+            pass
+        return low, high
+
+
+def typed_value(variable: Variable, value, path: str):
+    """The value that `value` (the text a user typed, or a Python number or bool) gives the
+    FMU variable named `path`: a Real is a finite number (not true/false), an Integer a whole
+    number within the declared min..max and fmi2Integer's range, a Boolean true/false or 1/0.
+    Anything else raises SspError naming the variable, the value and what it accepts. The one
+    parser of every value a user sets (run --set, sweep --set, --param, --seeds)."""
+    shown = value.strip() if isinstance(value, str) else repr(value)
+    text = value.strip().lower() if isinstance(value, str) else None
+    kind = variable.type
+    if kind == "Boolean":
+        if isinstance(value, bool):
+            return value
+        if text in ("true", "1", "false", "0") or (text is None and value in (0, 1)):
+            return text in ("true", "1") if text is not None else bool(value)
+        raise SspError(f"{path} is a Boolean: give true or false (or 1/0), not {shown}")
+    if isinstance(value, bool) or text in ("true", "false"):
+        raise SspError(f"{path} is {'an' if kind == 'Integer' else 'a'} {kind}: {shown} is not "
+                       "a number")
+    if kind == "Real":
+        try:
+            number = float(value)
+        except (TypeError, ValueError, OverflowError):
+            raise SspError(f"{path} is a Real: {shown} is not a number") from None
+        if not math.isfinite(number):
+            raise SspError(f"{path} is a Real: {shown} is not a finite number")
+        return number
+    if kind == "Integer":
+        try:
+            exact = Decimal(value) if isinstance(value, (str, int)) else Decimal(float(value))
+        except (InvalidOperation, TypeError, ValueError):
+            raise SspError(f"{path} is an Integer: {shown} is not a whole number") from None
+        if not exact.is_finite() or exact != exact.to_integral_value():
+            raise SspError(f"{path} is an Integer: {shown} is not a whole number")
+        low, high = variable.integer_range
+        if not low <= exact <= high:
+            origin = "fmi2Integer's range" if (low, high) == INTEGER_RANGE else \
+                "as its modelDescription declares"
+            raise SspError(f"{path} = {shown} is out of range {low}..{high} ({origin})")
+        return int(exact)
+    raise SspError(f"{path} is of type {kind}, which cannot be set by value here")
 
 
 @dataclass(frozen=True)
@@ -135,29 +207,62 @@ def _parse_value(type_name: str, text: str):
     return text
 
 
+_reclaimed = False
+
+
+def _reclaim_once() -> None:
+    """At the first system of a process: remove the temporary folders of processes that were
+    killed (orchestration/scratch.py)."""
+    global _reclaimed
+    if not _reclaimed:
+        _reclaimed = True
+        scratch.reclaim_temp_folders()
+
+
+def _check_binary(unzip_dir: Path, model_identifier: str, what: str) -> None:
+    binary = Path("binaries") / FMU_PLATFORM / f"{model_identifier}{sharedLibraryExtension}"
+    if not (unzip_dir / binary).is_file():
+        platforms = sorted(p.name for p in (unzip_dir / "binaries").glob("*") if p.is_dir()) \
+            if (unzip_dir / "binaries").is_dir() else []
+        raise SspError(f"{what} has no {binary.as_posix()} (platforms present: "
+                       f"{', '.join(platforms) or 'none'}): this FMU cannot run on "
+                       f"{FMU_PLATFORM}")
+
+
+def _bound(value) -> str | None:
+    return None if value is None else str(value)
+
+
 class SspSystem:
     """An SSP 1.0 system, read and checked once; orchestration.ssp.master.simulate runs it
     (any number of times). Close it (or use it as a context manager) to delete its unpacked
     files."""
 
-    def __init__(self, path: str | Path, ssd_name: str = DEFAULT_SSD):
+    def __init__(self, path: str | Path, ssd_name: str = DEFAULT_SSD,
+                 allow_external_sources: bool = False):
         self.path = Path(path)
-        self._temp = Path(tempfile.mkdtemp(prefix="auvms-ssp-"))
+        self.allow_external_sources = allow_external_sources
+        _reclaim_once()
+        folder = scratch.temp_folder()
+        self._temp = folder.path
+        # Removed by close(), or when the object is collected, or at the interpreter's exit.
+        self._remove_temp = weakref.finalize(self, folder.remove)
+        self._archive: Archive | None = None
         try:
-            self._root = self._unpack(self.path)
+            self._root = self._unpack(self.path, ssd_name)
             self.ssd_path = self._root / ssd_name
-            if not self.ssd_path.is_file():
-                present = sorted(p.name for p in self._root.glob("*.ssd")) or ["none"]
-                raise SspError(f"{self.path}: has no {ssd_name} (.ssd files present: "
-                               f"{', '.join(present)})")
             self._read_ssd()
         except BaseException:
             self.close()
             raise
+        finally:
+            if self._archive is not None:
+                self._archive.close()
+                self._archive = None
 
     # -- lifetime ----------------------------------------------------------------------------
     def close(self) -> None:
-        shutil.rmtree(self._temp, ignore_errors=True)
+        self._remove_temp()
 
     def __enter__(self) -> "SspSystem":
         return self
@@ -166,17 +271,27 @@ class SspSystem:
         self.close()
 
     # -- reading -----------------------------------------------------------------------------
-    def _unpack(self, path: Path) -> Path:
+    def _unpack(self, path: Path, ssd_name: str) -> Path:
+        """The folder of the system: `path` itself, or for an archive a folder in the
+        temporary one that receives, member by member, what the system references."""
         if path.is_dir():
-            return path
-        if not path.is_file():
+            root = path
+            present = sorted(p.name for p in root.glob("*.ssd"))
+            found = (root / ssd_name).is_file()
+        elif path.is_file():
+            self._archive = Archive(path, f"{path}", "SSP archive")
+            root = self._temp / "ssp"
+            present = sorted(n for n in self._archive.members if n.endswith(".ssd")
+                             and "/" not in n)
+            found = ssd_name in self._archive.members
+            if found:
+                self._archive.extract(ssd_name, root)
+        else:
             raise SspError(f"{path}: no such SSP file or folder")
-        try:
-            with zipfile.ZipFile(path) as archive:
-                archive.extractall(self._temp / "ssp")
-        except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError) as error:
-            raise SspError(f"{path}: not a readable SSP archive (zip): {error}") from None
-        return self._temp / "ssp"
+        if not found:
+            raise SspError(f"{path}: has no {ssd_name} (.ssd files present: "
+                           f"{', '.join(present) or 'none'})")
+        return root
 
     def _read_ssd(self) -> None:
         what = f"{self.path}: {self.ssd_path.name}"
@@ -223,11 +338,33 @@ class SspSystem:
         return a in definitions and definitions.get(a) == definitions.get(b)
 
     def _resolve(self, uri: str, context: str) -> Path:
+        """The file that the source `uri` names: inside the archive or folder (found before
+        anything outside is opened), or, with allow_external_sources, anywhere."""
         parsed = urlparse(uri)
         if parsed.scheme not in ("", "file") or parsed.netloc:
             raise SspUnsupported(f"{context}: source '{uri}' is not a relative path in the SSP "
                                  "(URIs with a scheme are not supported)")
-        path = (self.ssd_path.parent / unquote(parsed.path)).resolve()
+        relative = unquote(parsed.path)
+        outside = SspError(f"{context}: source '{uri}' is outside the SSP {self.path} (sources "
+                           f"must be inside the archive or folder; {EXTERNAL_SOURCES_HINT})")
+        if self._archive is not None:
+            inner = posixpath.dirname(posixpath.relpath(self.ssd_path, self._root))
+            member = posixpath.normpath(posixpath.join(inner, relative))
+            if not (posixpath.isabs(relative) or member == ".." or member.startswith("../")):
+                if member not in self._archive.members:
+                    raise SspError(f"{context}: source '{uri}' does not exist in {self.path}")
+                target = self._root / member
+                return target if target.is_file() else self._archive.extract(member, self._root)
+            if not self.allow_external_sources:
+                raise outside
+            # Outside references of an archive count from the archive as if it were its
+            # folder (as they would once it is unpacked beside itself).
+            path = Path(relative).resolve() if posixpath.isabs(relative) else \
+                Path(os.path.normpath(self.path.resolve() / member)).resolve()
+        else:
+            path = (self.ssd_path.parent / relative).resolve()    # follows symbolic links
+            if not path.is_relative_to(self._root.resolve()) and not self.allow_external_sources:
+                raise outside
         if not path.is_file():
             raise SspError(f"{context}: source '{uri}' does not exist in {self.path}")
         return path
@@ -244,10 +381,8 @@ class SspSystem:
                                  "(only Co-Simulation)")
         fmu_file = self._resolve(source, context)
         if fmu_file not in extracted:
-            try:
-                extracted[fmu_file] = Path(extract(fmu_file, self._temp / f"fmu{len(extracted)}"))
-            except (zipfile.BadZipFile, OSError) as error:
-                raise SspError(f"{context}: {source} is not a readable FMU: {error}") from None
+            with Archive(fmu_file, f"{context}: {source}", "FMU") as fmu:
+                extracted[fmu_file] = fmu.extract_all(self._temp / f"fmu{len(extracted)}")
         unzip_dir = extracted[fmu_file]
         _check_bundled_library(unzip_dir, f"{context}: {source}")
         try:
@@ -258,8 +393,9 @@ class SspSystem:
         if description.fmiVersion != "2.0" or description.coSimulation is None:
             raise SspUnsupported(f"{context}: {source} is not an FMI 2.0 Co-Simulation FMU "
                                  f"(FMI {description.fmiVersion})")
+        _check_binary(unzip_dir, description.coSimulation.modelIdentifier, f"{context}: {source}")
         variables = {v.name: Variable(v.name, v.valueReference, v.type, v.causality,
-                                      v.variability, v.unit)
+                                      v.variability, v.unit, _bound(v.min), _bound(v.max))
                      for v in description.modelVariables}
         component = Component(name, source, unzip_dir, description, variables,
                               self._read_fmu_units(description))
@@ -459,6 +595,12 @@ class SspSystem:
                 for name, _, value in parameter_set_.values:
                     values[f"{component.name}.{name}"] = value
         return values
+
+    @property
+    def fed_inputs(self) -> dict[str, str]:
+        """'component.input' -> 'component.output' of every connection."""
+        return {f"{c.end_component}.{c.end_connector}": f"{c.start_component}.{c.start_connector}"
+                for c in self.connections}
 
     def resolve(self, key: str, context: str) -> tuple[Component, Variable]:
         """The component and variable named by 'component.variable'."""
