@@ -8,7 +8,10 @@ Commands:
   sweep          robustness studies: parameter sweeps and Monte Carlo over noise seeds,
                  in local processes or on a Dask cluster (orchestration/sweep.py)
 Every user error ends with one line `error: ...` and exit code 2; results are written
-atomically (a run that fails leaves no half-written results folder).
+atomically (a run that fails leaves no half-written results folder). SIGINT, SIGTERM and
+SIGHUP stop a command cleanly (orchestration/interrupt.py): one line `error: interrupted
+(...)`, exit code 130, 143 or 129, nothing left behind. Any other failure is a bug: one line
+`error: internal error: ...`, exit code 70 (AUVMS_DEBUG=1 shows the traceback).
 """
 from __future__ import annotations
 
@@ -20,7 +23,7 @@ from pathlib import Path
 
 from auvmslib.interface import CONTROLLERS, PAPER_SCENARIO, PARAMETER_SETS
 
-from orchestration import runs, sweep, sweep_exec, sweep_report
+from orchestration import interrupt, runs, sweep, sweep_exec, sweep_report
 from orchestration.build import build_all
 from orchestration.errors import SspError, UsageError
 from orchestration.paths import REFERENCE_DIR, RESULTS_DIR
@@ -34,19 +37,27 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see --help)")
 
 
-def _assignment(text: str) -> tuple[str, float | int | bool]:
+EXIT_USAGE, EXIT_INTERNAL = 2, 70
+
+
+def _assignment(text: str) -> tuple[str, str]:
+    """'component.variable=value' -> (path, value text); the value is typed later by the FMU
+    variable it sets (orchestration/ssp/reader.py typed_value), the same for every command."""
     name, sep, value = text.partition("=")
-    if not sep or "." not in name:
+    name = name.strip()
+    if not sep or "." not in name or not value.strip():
         raise argparse.ArgumentTypeError(f"'{text}' is not of the form component.variable=value")
-    lowered = value.strip().lower()
-    if lowered in ("true", "false"):
-        return name, lowered == "true"
-    try:
-        number = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"'{text}': '{value}' is not a number or true/false")
-    return name, int(number) if number.is_integer() and "." not in value and "e" not in lowered \
-        else number
+    return name, value.strip()
+
+
+def assignments(pairs: list[tuple[str, str]]) -> dict[str, str]:
+    """The --set overrides as a dict; UsageError for a path given twice."""
+    found: dict[str, str] = {}
+    for name, value in pairs:
+        if name in found:
+            raise UsageError(f"--set {name} is given twice ({found[name]} and {value})")
+        found[name] = value
+    return found
 
 
 def _jobs(text: str) -> int:
@@ -72,9 +83,9 @@ def make_parser() -> argparse.ArgumentParser:
                             "four controllers, results/paper/).")
     commands = parser.add_subparsers(dest="command", parser_class=_Parser)
 
-    def common(p):
+    def common(p, default_controllers: str):
         p.add_argument("-c", "--controller", action="append", choices=tuple(CONTROLLERS),
-                       help="controller to run (repeatable; default: all four)")
+                       help=f"controller to run (repeatable; default: {default_controllers})")
         p.add_argument("-s", "--scenario", default=PAPER_SCENARIO, choices=SCENARIOS,
                        help="parameter set of the SSP systems: 'paper' (current, disturbance, "
                             "noise, 80%% model; Section V-C) or 'nominal' (default: paper)")
@@ -89,17 +100,18 @@ def make_parser() -> argparse.ArgumentParser:
         p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
 
     run = commands.add_parser("run", help="run a scenario and write results (default command)")
-    common(run)
+    common(run, "all four")
     run.add_argument("--ssp", type=Path, action="append",
                      help="run this .ssp archive or unpacked folder instead of the project's "
-                          "(repeatable; the result is named after the file)")
+                          "(repeatable; the result is named after the file; not with -c)")
+    external_sources(run)
     run.add_argument("-o", "--output", type=Path,
                      help="results folder (default: results/<scenario>/)")
     run.add_argument("-j", "--jobs", type=_jobs, default=os.cpu_count() or 1,
                      help="runs at once, each in its own process (default: the number of "
                           "CPUs)")
     regress = commands.add_parser("regress", help="compare runs with the stored references")
-    common(regress)
+    common(regress, "all four")
     regress.add_argument("--references", type=Path, default=REFERENCE_DIR,
                          help="reference folder (default: regression/)")
     regress.add_argument("--update", action="store_true",
@@ -108,26 +120,35 @@ def make_parser() -> argparse.ArgumentParser:
     commands.add_parser("build", help="build the stale FMUs and SSP archives")
     study = commands.add_parser("sweep", help="parameter sweeps / Monte Carlo (presets of "
                                 "Figs. 15, 16); results/sweeps/<study>/")
-    common(study)
+    common(study, "rsiflc")
     sweep.add_arguments(study)
+    external_sources(study)
     return parser
+
+
+def external_sources(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--allow-external-sources", action="store_true",
+                        help="let an --ssp system load FMUs and parameter sets from outside its "
+                             "archive or folder (refused otherwise)")
 
 
 def command_run(args) -> int:
     systems = runs.named_systems(args.controller, args.ssp)
     output = args.output or RESULTS_DIR / args.scenario
-    print(runs.compare_scenario(systems, args.scenario, dict(args.set), args.stop_time,
-                                args.step, args.jobs, output, args.quiet))
+    print(runs.compare_scenario(systems, args.scenario, assignments(args.set), args.stop_time,
+                                args.step, args.jobs, output, args.quiet,
+                                args.allow_external_sources))
     return 0
 
 
 def command_regress(args) -> int:
     scenarios = [args.scenario] if args.scenario else SCENARIOS
-    return runs.regress(runs.named_systems(args.controller), scenarios, dict(args.set),
+    return runs.regress(runs.named_systems(args.controller), scenarios, assignments(args.set),
                         args.stop_time, args.step, args.references, args.update, args.quiet)
 
 
 def command_sweep(args) -> int:
+    args.set = assignments(args.set)
     study = sweep.define_study(args)
     sweep.check_execution_options(args)
     specs = sweep.expand(study)
@@ -139,8 +160,10 @@ def command_sweep(args) -> int:
     done = sweep_exec.run_study(study, specs, jobs=args.jobs, scheduler=args.scheduler,
                                 retry_failed=args.retry_failed, timeout=args.timeout,
                                 quiet=args.quiet)
-    if done.interrupted:
-        return 130
+    if interrupt.STOP.signal:       # during the last run: every run is recorded
+        raise interrupt.Interrupted(interrupt.STOP.signal, f"the {done.executed} runs of this "
+                                    f"session are recorded in {done.table.path}; run the same "
+                                    "command again to write the summary")
     written = sweep_report.write_report(study, specs, done.table, study.folder, args.metric)
     summary = next(p for p in written if p.name == "summary.md")
     print(f"{summary}: {done.executed} runs executed ({done.failed} failed), {done.skipped} "
@@ -157,20 +180,35 @@ def main(argv: list[str] | None = None) -> int:
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
         argv.insert(0, "run")
     try:
-        args = make_parser().parse_args(argv)
-        build_all(quiet=getattr(args, "quiet", False))
-        if args.command == "build":
-            return 0
-        return COMMANDS[args.command](args)
-    except KeyboardInterrupt:
-        print("error: interrupted; no results were written", file=sys.stderr)
-        return 130
+        with interrupt.stop_on_signals():
+            args = make_parser().parse_args(argv)
+            with interrupt.raising():
+                build_all(quiet=getattr(args, "quiet", False))
+            if args.command == "build":
+                return 0
+            interrupt.check()
+            return COMMANDS[args.command](args)
+    except interrupt.Interrupted as stopped:
+        return _error(stopped, stopped.exit_code)
+    except KeyboardInterrupt:       # before the handlers were installed, or after
+        return _error("interrupted (SIGINT); no results were written", 130)
     except UsageError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+        return _error(error, EXIT_USAGE)
     except (SspError, OSError, KeyError, ValueError) as error:
+        if os.environ.get("AUVMS_DEBUG") == "1":
+            raise
         # SspError, ParameterError and the metrics' and references' errors all name the
         # problem; a user sees that line, not a traceback.
         message = error.args[0] if isinstance(error, KeyError) and error.args else error
-        print(f"error: {message}", file=sys.stderr)
-        return 2
+        return _error(message, EXIT_USAGE)
+    except Exception as error:
+        if os.environ.get("AUVMS_DEBUG") == "1":
+            raise
+        return _error(f"internal error: {type(error).__name__}: {' '.join(str(error).split())} "
+                      "(AUVMS_DEBUG=1 shows the traceback; please report it)", EXIT_INTERNAL)
+
+
+def _error(message, code: int) -> int:
+    """Print `error: message` as one line of its own, return the exit code."""
+    print(f"error: {' '.join(str(message).split())}", file=sys.stderr, flush=True)
+    return code

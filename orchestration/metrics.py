@@ -248,6 +248,20 @@ def series_statistics(series: ErrorSeries, sampling: Sampling) -> dict:
             "first_time": float(series.time[idx[0]]), "last_time": float(series.time[idx[-1]])}
 
 
+def check_sampling(start: float, stop: float, step: float,
+                   sampling: Sampling = PAPER_SAMPLING) -> None:
+    """ValueError unless a run from `start` to `stop` in steps of `step` can be evaluated on
+    `sampling`: at least one period long, the period a whole number of steps. The commands
+    check it before they simulate."""
+    period = sampling.period
+    if stop - start < period - TIME_MATCH_TOLERANCE:
+        raise ValueError(f"--stop-time {stop:g}: the metrics sample every {period:g} s and "
+                         f"need a run of at least {period:g} s")
+    if abs(round(period / step) * step - period) > 1e-9:
+        raise ValueError(f"--step {step:g}: the metrics sample every {period:g} s (the "
+                         "paper's sampling), which must be a whole number of steps")
+
+
 def controller_metrics(results: Results,
                        samplings: Sequence[Sampling] = DEFAULT_SAMPLINGS) -> dict:
     """Every metric of one run as a JSON-serializable dict:

@@ -8,9 +8,15 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-# Guarded: worker processes (spawned, see runs.py) import this file as their main module.
 if __name__ == "__main__":
+    from orchestration import interrupt
+    interrupt.install()         # from here a signal is a stop request (orchestration/cli.py)
     from orchestration.bootstrap import ensure_environment
-    ensure_environment()
+    try:
+        with interrupt.raising():
+            ensure_environment()
+    except interrupt.Interrupted as stopped:
+        print(f"error: {stopped}", file=sys.stderr)
+        sys.exit(stopped.exit_code)
     from orchestration.cli import main
-    sys.exit(main())
+    sys.exit(interrupt.finish(main()))

@@ -14,7 +14,9 @@ Value syntax of `--param PATH=VALUES`:
   log:A:B:N        N logarithmically spaced values from A to B (A, B > 0; both included)
 Generated values are rounded to 12 significant digits so that keys are stable. Several
 --param give the Cartesian product; `--seeds N` (1..N), `--seeds A-B` or `--seeds a,b,c` set
-plant.noise_seed (the Monte Carlo repetitions).
+plant.noise_seed (the Monte Carlo repetitions). Every value is typed by the FMU variable it
+sets, with the parser of `run --set` (orchestration/ssp/reader.py typed_value), and a study
+has at most MAX_RUNS runs (counted before anything is expanded).
 
 Execution is in orchestration/sweep_exec.py, tables and figures in orchestration/sweep_report.py;
 the command line (orchestration/cli.py) runs a study with both.
@@ -32,26 +34,30 @@ from pathlib import Path
 
 from auvmslib.interface import CONTROLLERS, PLANT_COMPONENT
 
-from orchestration.errors import SspError, UsageError
-from orchestration.metrics import METRIC_COLUMNS, PAPER_SAMPLING
-from orchestration.paths import SWEEPS_DIR, ssp_path
-from orchestration.ssp.reader import SspSystem
+from orchestration.errors import UsageError
+from orchestration.metrics import METRIC_COLUMNS, check_sampling
+from orchestration.paths import SWEEPS_DIR
+from orchestration.runs import named_systems, open_system
+from orchestration.ssp.master import check_override, plan_run
 
 SEED_PATH = f"{PLANT_COMPONENT}.noise_seed"
 # A list of positive values spanning at least this ratio is drawn on a log axis.
 LOG_AXIS_RATIO = 20.0
 KEY_VERSION = 1
+MAX_RUNS = 100_000
 
 
 @dataclass(frozen=True)
 class Axis:
     """One swept dimension: `name` (an SSP path for --param, a preset's axis name otherwise),
-    its values in order, whether they are log-spaced (log x-axis), and a label for figures."""
+    its values in order, whether they are log-spaced (log x-axis), a label for figures, and
+    for a list the texts as given (typed by the FMU variable when the study is expanded)."""
 
     name: str
     values: tuple
     log: bool
     label: str
+    texts: tuple | None = None
 
     @property
     def column(self) -> str:
@@ -74,7 +80,8 @@ def _clean(value: float) -> float | int:
 
 
 def parse_values(text: str, context: str) -> tuple[tuple, bool]:
-    """(values, log_spaced) of a value spec (module docstring)."""
+    """(values, log_spaced) of a value spec (module docstring); list items exactly as given
+    (_provisional)."""
     text = text.strip()
     if not text:
         raise UsageError(f"{context}: no values (give a,b,c or lin:A:B:N or log:A:B:N)")
@@ -92,6 +99,9 @@ def parse_values(text: str, context: str) -> tuple[tuple, bool]:
         if count < 1:
             raise UsageError(f"{context}: '{text}' is an empty range (count {count}; it must "
                              "be >= 1)")
+        if count > MAX_RUNS:
+            raise UsageError(f"{context}: '{text}' has {count} values, more than a study may "
+                             f"run ({MAX_RUNS})")
         if kind == "log" and (start <= 0 or stop <= 0):
             raise UsageError(f"{context}: '{text}': a log range needs START and STOP > 0")
         if count == 1:
@@ -110,17 +120,25 @@ def parse_values(text: str, context: str) -> tuple[tuple, bool]:
         item = item.strip()
         if not item:
             raise UsageError(f"{context}: '{text}' has an empty item")
-        if item.lower() in ("true", "false"):
-            values.append(item.lower() == "true")
-        else:
-            number = _number(item, context)
-            values.append(_clean(number))
+        values.append(_provisional(item))
     if len(set(values)) != len(values):
         raise UsageError(f"{context}: '{text}' repeats a value")
-    numbers = [v for v in values if not isinstance(v, bool)]
+    numbers = [v for v in values if isinstance(v, float)]
     log = (len(numbers) == len(values) >= 3 and min(numbers) > 0
            and max(numbers) / min(numbers) >= LOG_AXIS_RATIO)
     return tuple(values), log
+
+
+def _provisional(item: str):
+    """A list item as a number or bool where it reads as one (for figures and the log-axis
+    rule), else as its text: the FMU variable's type decides (typed_value, at expand)."""
+    if item.lower() in ("true", "false"):
+        return item.lower() == "true"
+    try:
+        number = float(item)
+    except ValueError:
+        return item
+    return number if math.isfinite(number) else item
 
 
 def parse_param(text: str) -> Axis:
@@ -130,7 +148,10 @@ def parse_param(text: str) -> Axis:
     if not sep or "." not in path:
         raise UsageError(f"--param '{text}' is not of the form component.variable=VALUES")
     values, log = parse_values(spec, f"--param {path}")
-    return Axis(path, values, log, path)
+    kind, _, rest = spec.strip().partition(":")
+    generated = kind in ("lin", "log") and rest
+    return Axis(path, values, log, path,
+                None if generated else tuple(i.strip() for i in spec.split(",")))
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -142,19 +163,27 @@ def parse_seeds(text: str) -> tuple[int, ...]:
             return int(part)
         except ValueError:
             raise UsageError(f"{context}: '{part}' is not a whole number") from None
+    too_many = UsageError(f"{context}: more seeds than a study may run ({MAX_RUNS})")
     text = text.strip()
     if "," in text:
         seeds = tuple(integer(p.strip()) for p in text.split(","))
+        if len(seeds) > MAX_RUNS:
+            raise too_many
     elif "-" in text.lstrip("-"):
-        first, _, last = text.partition("-")
-        a, b = integer(first), integer(last)
+        first, _, last = text[1:].partition("-") if text.startswith("-") else \
+            text.partition("-")
+        a, b = integer(("-" if text.startswith("-") else "") + first), integer(last)
         if b < a:
             raise UsageError(f"{context} is an empty range")
+        if b - a + 1 > MAX_RUNS:
+            raise too_many
         seeds = tuple(range(a, b + 1))
     else:
         n = integer(text)
         if n < 1:
             raise UsageError(f"{context}: the number of seeds must be >= 1")
+        if n > MAX_RUNS:
+            raise too_many
         seeds = tuple(range(1, n + 1))
     if len(set(seeds)) != len(seeds):
         raise UsageError(f"{context} repeats a seed")
@@ -253,12 +282,14 @@ class RunSpec:
     seed: int | None
     overrides: tuple            # ((SSP path, value), ...), sorted by path
     digest: str = ""            # ssp_digest of the system
+    allow_external_sources: bool = False
 
     def as_dict(self) -> dict:
         return {"key": self.key, "study": self.study, "system": self.system, "ssp": self.ssp,
                 "ssp_digest": self.digest,
                 "scenario": self.scenario, "stop_time": self.stop_time, "step": self.step,
-                "axes": list(self.axes), "seed": self.seed, "overrides": list(self.overrides)}
+                "axes": list(self.axes), "seed": self.seed, "overrides": list(self.overrides),
+                "allow_external_sources": self.allow_external_sources}
 
 
 def ssp_digest(path: str | Path) -> str:
@@ -302,17 +333,21 @@ class Study:
     step: float | None = None
     preset: Preset | None = None
     output: Path | None = None
+    allow_external_sources: bool = False
 
     @property
     def folder(self) -> Path:
         return Path(self.output) if self.output else SWEEPS_DIR / self.name
 
     def overrides_for(self, system: str, point: Sequence) -> dict[str, object]:
-        """Parameter overrides of one axis point (without the seed) for one system."""
+        """Parameter overrides of one axis point (without the seed) for one system, untyped:
+        the texts as given (--set, lists) or numbers (ranges, presets)."""
         values = dict(self.fixed)
         for axis, value in zip(self.axes, point):
             if self.preset is not None and axis is self.preset.axis:
                 values.update(self.preset.mapping[system](value))
+            elif axis.texts is not None:
+                values[axis.name] = axis.texts[axis.values.index(value)]
             else:
                 values[axis.name] = value
         return values
@@ -322,7 +357,9 @@ class Study:
 
     @property
     def run_count(self) -> int:
-        return len(self.systems) * len(self.points()) * len(self.seeds or (None,))
+        """Counted, not listed: a study too large to list is refused by its count."""
+        return len(self.systems) * math.prod(len(a.values) for a in self.axes) * \
+            len(self.seeds or (None,))
 
 
 def _preset_or_refuse(chosen: Preset, controllers: Sequence[str]) -> None:
@@ -337,16 +374,10 @@ def define_study(args) -> Study:
     """The study the command line asks for (checks what can be checked without the FMUs)."""
     axes = [parse_param(text) for text in (args.param or [])]
     chosen = preset(args.preset) if args.preset else None
-    if getattr(args, "ssp", None):
-        if chosen is not None:
-            raise UsageError("presets map their parameter per controller: use --param with "
-                             "--ssp, or -c with --preset")
-        if args.controller:
-            raise UsageError("give either -c controllers or --ssp systems, not both")
-        systems = {Path(p).stem: Path(p) for p in args.ssp}
-    else:
-        controllers = list(dict.fromkeys(args.controller or ["rsiflc"]))
-        systems = {c: ssp_path(c) for c in controllers}
+    if getattr(args, "ssp", None) and chosen is not None:
+        raise UsageError("presets map their parameter per controller: use --param with "
+                         "--ssp, or -c with --preset")
+    systems = named_systems(args.controller, getattr(args, "ssp", None), default=("rsiflc",))
     if chosen is not None:
         _preset_or_refuse(chosen, list(systems))
         axes.insert(0, chosen.axis)
@@ -357,7 +388,7 @@ def define_study(args) -> Study:
     duplicate = next((n for n in names if names.count(n) > 1), None)
     if duplicate:
         raise UsageError(f"--param {duplicate} is given twice")
-    fixed = dict(args.set or [])
+    fixed = dict(args.set or {})
     swept = {a.name for a in axes if chosen is None or a is not chosen.axis}
     if chosen is not None:
         for system in systems:
@@ -381,77 +412,54 @@ def define_study(args) -> Study:
         name = f"{label}-{scenario}-{'-'.join(systems)}"
     if any(c in name for c in "/\\") or name in ("", ".", ".."):
         raise UsageError(f"study name '{name}' must not contain path separators")
-    return Study(name, scenario, systems, axes, seeds, fixed, args.stop_time, args.step,
-                 chosen, args.output)
+    study = Study(name, scenario, systems, axes, seeds, fixed, args.stop_time, args.step,
+                  chosen, args.output, getattr(args, "allow_external_sources", False))
+    if study.run_count > MAX_RUNS:
+        raise UsageError(f"the study has {study.run_count} runs, more than {MAX_RUNS}: sweep "
+                         "fewer values or seeds (or split it into several studies)")
+    return study
 
 
 # -- checks against the SSP systems ----------------------------------------------------------
-def _typed(value, variable, path: str):
-    """`value` converted to the FMU variable's type, or a UsageError."""
-    kind = variable.type
-    if kind == "Boolean":
-        if isinstance(value, bool):
-            return value
-        if value in (0, 1):
-            return bool(value)
-        raise UsageError(f"{path} is Boolean: value {value!r} must be true/false (or 0/1)")
-    if isinstance(value, bool):
-        raise UsageError(f"{path} is {kind}: value {value!r} is not a number")
-    if kind == "Integer":
-        if not float(value).is_integer():
-            raise UsageError(f"{path} is an Integer parameter: value {value!r} is not a "
-                             "whole number")
-        return int(value)
-    if kind == "Real":
-        return float(value)
-    raise UsageError(f"{path} is of type {kind}, which a sweep cannot set")
-
-
 def expand(study: Study) -> list[RunSpec]:
     """Check every path and value against the systems (their components and FMU
-    modelDescriptions) and the scenario, then list the runs (system, point, seed order).
-    Raises UsageError / SspError before any run."""
+    modelDescriptions; typed as `run --set` types them) and the times, then list the runs
+    (system, point, seed order). Raises UsageError / SspError / ValueError before any run."""
     specs = []
     points = study.points()
     for system_name, path in study.systems.items():
-        with SspSystem(path) as system:
+        with open_system(path, study.scenario, study.allow_external_sources) as system:
             digest = ssp_digest(path)
-            system.parameter_values(study.scenario)     # SspError for an unknown set
-            stop = system.stop_time if study.stop_time is None else study.stop_time
-            step = system.step_size if study.step is None else study.step
-            if stop is None or step is None:
-                raise UsageError(f"{path}: the system has no default stop time or step: "
-                                 "give --stop-time and --step")
-            _check_timing(stop, step)
+            plan = plan_run(system, study.scenario, stop_time=study.stop_time,
+                            step_size=study.step)
+            stop, step = plan.stop, plan.step
+            check_sampling(plan.start, stop, step)
             seeds = study.seeds
             if SEED_PATH not in _variables(system):
                 if seeds not in (None, (1,)):
                     raise UsageError(f"--seeds: system '{system_name}' has no {SEED_PATH}")
                 seeds = None
+            typed = {}              # (path, type, value) -> typed value: each checked once
 
-            def typed(path_: str, value):
-                try:
-                    component, variable = system.resolve(path_, "parameter")
-                except SspError as error:
-                    raise UsageError(f"unknown parameter path: {error}") from None
-                if variable.causality not in ("parameter", "input") or \
-                        variable.variability == "constant":
-                    raise UsageError(f"{path_} is not a parameter of component "
-                                     f"'{component.name}' (causality {variable.causality})")
-                return _typed(value, variable, path_)
+            def checked(key: str, value):
+                memo = (key, type(value), value)
+                if memo not in typed:
+                    typed[memo] = check_override(system, key, value)
+                return typed[memo]
             for point in points:
-                overrides = study.overrides_for(system_name, point)
-                overrides = {p: typed(p, v) for p, v in overrides.items()}
+                overrides = {p: checked(p, v)
+                             for p, v in study.overrides_for(system_name, point).items()}
                 for seed in (seeds or (None,)):
                     values = dict(overrides)
                     if seed is not None:
-                        values[SEED_PATH] = typed(SEED_PATH, seed)
+                        values[SEED_PATH] = checked(SEED_PATH, seed)
                     key = run_key(system_name, str(path), study.scenario, stop, step, values,
                                   digest)
                     specs.append(RunSpec(key, study.name, system_name, str(path),
                                          study.scenario, float(stop), float(step),
                                          tuple(zip((a.name for a in study.axes), point)),
-                                         seed, tuple(sorted(values.items())), digest))
+                                         seed, tuple(sorted(values.items())), digest,
+                                         study.allow_external_sources))
     keys = [s.key for s in specs]
     if len(set(keys)) != len(keys):
         raise UsageError("two runs of the study have the same parameters (a value repeats)")
@@ -460,15 +468,6 @@ def expand(study: Study) -> list[RunSpec]:
 
 def _variables(system) -> set[str]:
     return {f"{c.name}.{v}" for c in system.components.values() for v in c.variables}
-
-
-def _check_timing(stop: float, step: float) -> None:
-    period = PAPER_SAMPLING.period
-    if abs(round(period / step) * step - period) > 1e-9:
-        raise UsageError(f"--step {step:g}: the metrics sample every {period:g} s (the "
-                         "paper's sampling), which must be a whole number of steps")
-    if stop < 2 * step:
-        raise UsageError(f"--stop-time {stop:g} must be at least two steps ({2 * step:g} s)")
 
 
 # -- command line ----------------------------------------------------------------------------

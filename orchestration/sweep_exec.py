@@ -3,12 +3,15 @@ executors), the table of finished runs (`RunTable`, runs.csv, appended and flush
 row), local worker processes (`LocalExecutor`), a Dask distributed cluster (`DaskExecutor`),
 and the progress line (`Progress`).
 
-Local execution: one worker *process* per core (`python -m orchestration.sweep_exec
---worker`, in its own session so that Ctrl-C reaches only the command), fed one run at a time
+Local execution: one worker *process* per core (orchestration/workers.py: in its own session
+so that Ctrl-C reaches only the command, and never outliving it), fed one run at a time
 over a pipe by a thread of the command. A worker that dies (a crashing FMU, a signal) or
 exceeds --timeout fails only the run it was running (recorded with the exit status) and is
-replaced. Each worker keeps its SSP systems open between runs; the pythonfmu FMUs of one
-process share its embedded interpreter, and repeated instantiation is supported.
+replaced. Each worker keeps its SSP systems open between runs (their temporary folders go
+when it ends); the pythonfmu FMUs of one process share its embedded interpreter, and
+repeated instantiation is supported. A stop request (SIGINT, SIGTERM, SIGHUP) stops the
+workers, records nothing of the runs in flight, and ends with one line; the next run of the
+same command resumes.
 
 Dask: `execute_run` is submitted once per run (pure=False, retries=0) to the scheduler's
 workers, which must import this project (start them with PYTHONPATH=<project root>, from an
@@ -23,28 +26,24 @@ import fcntl
 import io
 import math
 import os
-import pickle
-import queue
-import select
-import signal
 import socket
-import struct
-import subprocess
 import sys
 import threading
 import time
-import traceback
 from collections.abc import Iterator, Sequence
+from contextlib import closing
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from orchestration.atomic import write_text_atomic
-from orchestration.errors import UsageError
+from orchestration import interrupt, scratch
+from orchestration.atomic import RESULTS_MARKER, write_text_atomic
+from orchestration.errors import SspError, UsageError
 from orchestration.metrics import METRIC_COLUMNS, controller_metrics, metric_values
 from orchestration.paths import PROJECT_ROOT
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
+from orchestration.workers import Task, WorkerError, WorkerPool
 
 STATUS_OK, STATUS_FAILED = "ok", "failed"
 TAIL_COLUMNS = ("status", "error", "wall_time_s", "finished_utc", "host")
@@ -56,22 +55,34 @@ TTY_PROGRESS_INTERVAL_S = 0.25
 _systems = threading.local()    # per thread (Dask threads share a process): path -> SspSystem
 
 
-def _system(path: str) -> SspSystem:
+ERROR_LENGTH = 1000         # characters of a run's error kept in runs.csv
+
+
+def _system(path: str, allow_external_sources: bool = False) -> SspSystem:
     cache = getattr(_systems, "open", None)
     if cache is None:
         cache = _systems.open = {}
     stamp = os.stat(path).st_mtime_ns if os.path.isfile(path) else None
-    cached = cache.get(path)
+    cached = cache.get((path, allow_external_sources))
     if cached is None or cached[0] != stamp:
         if cached is not None:
             cached[1].close()
-        cache[path] = (stamp, SspSystem(path))
-    return cache[path][1]
+        cache[(path, allow_external_sources)] = (
+            stamp, SspSystem(path, allow_external_sources=allow_external_sources))
+    return cache[(path, allow_external_sources)][1]
 
 
 def _one_line(error: BaseException) -> str:
     text = " ".join(str(error).split()) or type(error).__name__
-    return text if len(text) < 400 else text[:397] + "..."
+    return text if len(text) < ERROR_LENGTH else text[:ERROR_LENGTH - 3] + "..."
+
+
+def _described(error: Exception) -> str:
+    """A run's error for runs.csv: the project's errors say what went wrong in their
+    message; others need their type."""
+    if isinstance(error, (SspError, UsageError, WorkerError)):
+        return _one_line(error)
+    return f"{type(error).__name__}: {_one_line(error)}"
 
 
 def failed_record(spec: dict, error: str, wall_time: float = 0.0) -> dict:
@@ -86,16 +97,16 @@ def execute_run(spec: dict) -> dict:
     "finished_utc", "metrics": {name: value}}."""
     started = time.perf_counter()
     try:
-        result = simulate(_system(spec["ssp"]), parameter_set=spec["scenario"],
+        system = _system(spec["ssp"], spec.get("allow_external_sources", False))
+        result = simulate(system, parameter_set=spec["scenario"],
                           parameters=dict(spec["overrides"]), stop_time=spec["stop_time"],
                           step_size=spec["step"], progress=False)
         values = metric_values(controller_metrics(result))
         bad = [name for name, value in values.items() if not math.isfinite(value)]
         if bad:
-            raise ValueError(f"metric {bad[0]} is not finite: the run diverged")
+            raise SspError(f"metric {bad[0]} is not finite: the run diverged")
     except Exception as error:  # a failing run is a result, not the end of the study
-        return failed_record(spec, f"{type(error).__name__}: {_one_line(error)}",
-                             time.perf_counter() - started)
+        return failed_record(spec, _described(error), time.perf_counter() - started)
     return {"key": spec["key"], "status": STATUS_OK, "error": "",
             "wall_time_s": time.perf_counter() - started, "host": socket.gethostname(),
             "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -234,6 +245,11 @@ class Progress:
             else:
                 print(self.line(), file=self.stream, flush=True)
 
+    def end_line(self) -> None:
+        """End a line redrawn in place, so that what follows starts on a line of its own."""
+        if not self.quiet and self.tty and self.shown:
+            print(file=self.stream, flush=True)
+
 
 def _duration(seconds: float) -> str:
     seconds = int(round(seconds))
@@ -245,113 +261,6 @@ def _duration(seconds: float) -> str:
 
 
 # -- local worker processes ------------------------------------------------------------------
-def _frame(obj) -> bytes:
-    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
-    return struct.pack(">Q", len(data)) + data
-
-
-def _read_exact(stream, n: int) -> bytes | None:
-    chunks, left = [], n
-    while left:
-        chunk = stream.read(left)
-        if not chunk:
-            return None
-        chunks.append(chunk)
-        left -= len(chunk)
-    return b"".join(chunks)
-
-
-def _read_frame(stream):
-    header = _read_exact(stream, 8)
-    if header is None:
-        return None
-    data = _read_exact(stream, struct.unpack(">Q", header)[0])
-    return None if data is None else pickle.loads(data)
-
-
-def worker_main() -> int:
-    """A local worker: reads specs from stdin, writes records to its original stdout; what
-    the FMUs or the master print goes to stderr."""
-    protocol = os.fdopen(os.dup(1), "wb")
-    os.dup2(2, 1)
-    sys.stdout = sys.stderr
-    source = sys.stdin.buffer
-    while True:
-        spec = _read_frame(source)
-        if spec is None:
-            return 0
-        protocol.write(_frame(execute_run(spec)))
-        protocol.flush()
-
-
-def _exit_description(code: int | None) -> str:
-    if code is None:
-        return "an unknown status"
-    if code < 0:
-        try:
-            return f"signal {signal.Signals(-code).name}"
-        except ValueError:
-            return f"signal {-code}"
-    return f"exit code {code}"
-
-
-class _Worker:
-    def __init__(self, timeout: float | None):
-        self.timeout, self.process = timeout, None
-
-    def _start(self) -> None:
-        env = dict(os.environ)
-        env["PYTHONPATH"] = os.pathsep.join(p for p in (str(PROJECT_ROOT),
-                                                        env.get("PYTHONPATH")) if p)
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "orchestration.sweep_exec", "--worker"],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, cwd=PROJECT_ROOT, env=env,
-            start_new_session=True)
-
-    def run(self, spec: dict) -> dict:
-        if self.process is None or self.process.poll() is not None:
-            self._start()
-        started = time.perf_counter()
-        try:
-            self.process.stdin.write(_frame(spec))
-            self.process.stdin.flush()
-            if self.timeout is not None:
-                readable, _, _ = select.select([self.process.stdout], [], [], self.timeout)
-                if not readable:
-                    self.kill()
-                    return failed_record(spec, f"timed out after {self.timeout:g} s (the "
-                                               "worker process was killed)",
-                                         time.perf_counter() - started)
-            record = _read_frame(self.process.stdout)
-        except (BrokenPipeError, OSError, pickle.UnpicklingError, EOFError):
-            record = None
-        if record is None:
-            if self.process is None:  # killed by the executor (interrupt or timeout)
-                return failed_record(spec, "the worker process was stopped")
-            code = self.process.wait()
-            self.process = None
-            return failed_record(spec, f"the worker process died during the run "
-                                       f"({_exit_description(code)})",
-                                 time.perf_counter() - started)
-        return record
-
-    def kill(self) -> None:
-        if self.process is not None:
-            if self.process.poll() is None:
-                self.process.kill()
-            self.process.wait()
-            self.process = None
-
-    def close(self) -> None:
-        if self.process is not None:
-            try:
-                self.process.stdin.close()
-                self.process.wait(timeout=10)
-            except (OSError, subprocess.TimeoutExpired):
-                pass
-            self.kill()
-
-
 class LocalExecutor:
     """`jobs` worker processes on this machine (default: every core)."""
 
@@ -362,55 +271,22 @@ class LocalExecutor:
 
     def run(self, specs: Sequence[dict]) -> Iterator[tuple[str, dict | None, dict | None]]:
         """Yields ("start", spec, None), ("done", spec, record) and ("tick", None, None) at
-        least twice a second. Closing the generator (or an exception in the consumer) kills
-        the workers; runs in flight are not reported."""
-        tasks: queue.Queue = queue.Queue()
-        for spec in specs:
-            tasks.put(spec)
-        events: queue.Queue = queue.Queue()
-        stop = threading.Event()
-        workers = [_Worker(self.timeout) for _ in range(min(self.jobs, len(specs)))]
-
-        def serve(worker: _Worker) -> None:
-            try:
-                while not stop.is_set():
-                    try:
-                        spec = tasks.get_nowait()
-                    except queue.Empty:
-                        return
-                    events.put(("start", spec, None))
-                    record = worker.run(spec)
-                    if stop.is_set():
-                        return
-                    events.put(("done", spec, record))
-            except BaseException:  # a bug here must not hang the study: report, end
-                events.put(("error", None, traceback.format_exc()))
-            finally:
-                if not stop.is_set():
-                    worker.close()
-                events.put(("exit", None, None))
-
-        threads = [threading.Thread(target=serve, args=(w,), daemon=True) for w in workers]
-        for thread in threads:
-            thread.start()
-        alive = len(threads)
-        try:
-            while alive:
-                try:
-                    event = events.get(timeout=0.5)
-                except queue.Empty:
+        least twice a second; raises Interrupted on a stop request. Closing the generator (or
+        an exception in the consumer) stops the workers; runs in flight are not reported."""
+        tasks = [Task(index, execute_run, (spec,)) for index, spec in enumerate(specs)]
+        with closing(WorkerPool(self.jobs, self.timeout).run(tasks)) as events:
+            for kind, task, outcome in events:
+                if kind == "tick":
                     yield ("tick", None, None)
                     continue
-                if event[0] == "exit":
-                    alive -= 1
-                elif event[0] == "error":
-                    raise RuntimeError(f"local executor failed: {event[2]}")
+                spec = specs[task.key]
+                if kind == "start":
+                    yield ("start", spec, None)
+                elif outcome.error is None:
+                    yield ("done", spec, outcome.value)
                 else:
-                    yield event
-        finally:
-            stop.set()
-            for worker in workers:
-                worker.kill()
+                    yield ("done", spec, failed_record(spec, _described(outcome.error),
+                                                       outcome.wall_time_s))
 
 
 # -- Dask ------------------------------------------------------------------------------------
@@ -456,6 +332,7 @@ class DaskExecutor:
         pending = set(futures)
         try:
             while pending:
+                interrupt.check()
                 try:
                     done, _ = self._wait(list(pending), timeout=0.5,
                                          return_when="FIRST_COMPLETED")
@@ -490,7 +367,7 @@ class StudyRun:
     executed: int
     failed: int
     skipped: int
-    interrupted: bool = False
+    interrupted: bool = False     # kept for callers of the API: a stop now raises
 
     def succeeded(self, specs) -> int:
         """How many runs of `specs` the table holds as successful."""
@@ -503,11 +380,13 @@ def run_study(study, specs, *, jobs=None, scheduler=None, retry_failed=False, ti
     that failed), recording each as it finishes, locally in `jobs` worker processes or on the
     Dask scheduler at `scheduler`. An interruption (Ctrl-C) ends it with what is recorded."""
     folder = study.folder
+    check_study_folder(folder)
     # Connecting to a cluster is checked before anything is written.
     executor = DaskExecutor(scheduler, [s.ssp for s in specs]) if scheduler else None
     try:
         folder.mkdir(parents=True, exist_ok=True)
         lock = _lock(folder)
+        scratch.reclaim_partial_files(folder)   # of a sweep that was killed while writing
         try:
             if executor is None:
                 executor = LocalExecutor(jobs, timeout)
@@ -517,6 +396,23 @@ def run_study(study, specs, *, jobs=None, scheduler=None, retry_failed=False, ti
     finally:
         if isinstance(executor, DaskExecutor):
             executor.close()
+
+
+def check_study_folder(folder: Path) -> None:
+    """UsageError unless `folder` is absent, empty or a study folder (runs.csv, .lock): a
+    sweep writes its files into it and must not replace a user's."""
+    folder = Path(folder)
+    if folder.is_symlink() or folder.exists() and not folder.is_dir():
+        raise UsageError(f"the study folder {folder} is a file or a symbolic link: choose "
+                         "another --output")
+    if not folder.is_dir():
+        return
+    names = sorted(os.listdir(folder))
+    if names and not {"runs.csv", ".lock"} & set(names):
+        shown = ", ".join(names[:4]) + (f" and {len(names) - 4} more" if len(names) > 4 else "")
+        kind = "a results folder of run" if RESULTS_MARKER in names else "not a study folder"
+        raise UsageError(f"{folder} exists and is {kind} (it holds {shown}): choose another "
+                         "--output or remove it")
 
 
 def _lock(folder: Path):
@@ -558,6 +454,7 @@ def _run(study, specs, executor, retry_failed, quiet) -> StudyRun:
     progress = Progress(len(todo), quiet)
     done = failed = running = 0
     try:
+        interrupt.check()
         if todo:
             table.ensure_columns(list(row_of(todo[0], {"metrics": dict.fromkeys(
                 METRIC_COLUMNS)}, axis_names)))
@@ -580,14 +477,13 @@ def _run(study, specs, executor, retry_failed, quiet) -> StudyRun:
             finally:
                 events.close()
             progress.close()
-    except KeyboardInterrupt:
-        if not quiet:
-            print(file=sys.stderr)
-        print(f"error: interrupted: {done} runs of this session are recorded in "
-              f"{table.path}; run the same command again to resume", file=sys.stderr)
-        return StudyRun(table, done, failed, skipped, interrupted=True)
+    except (interrupt.Interrupted, KeyboardInterrupt) as stopped:
+        progress.end_line()
+        signum = stopped.signal if isinstance(stopped, interrupt.Interrupted) else 2
+        raise interrupt.Interrupted(signum, f"{done} runs of this session are recorded in "
+                                    f"{table.path}; run the same command again to "
+                                    "resume") from None
+    except BaseException:
+        progress.end_line()
+        raise
     return StudyRun(table, done, failed, skipped)
-
-
-if __name__ == "__main__" and sys.argv[1:] == ["--worker"]:
-    sys.exit(worker_main())
