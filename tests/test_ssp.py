@@ -13,6 +13,7 @@ import json
 import math
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import textwrap
@@ -28,13 +29,14 @@ from lxml import etree
 
 from auvmslib.interface import CONNECTIONS, CONTROLLERS, system_components
 from auvmslib.plant import PlantSettings
-from orchestration import build
+from cli_helpers import rezip
+from orchestration import build, interrupt
 from orchestration.errors import SspBuildError, SspError, SspSimulationError, SspUnsupported
 from orchestration.paths import PARAMETER_SET_DIR
-from orchestration.ssp import builder
+from orchestration.ssp import archive, builder, master
 from orchestration.ssp.format import NS, validate_against_schema
 from orchestration.ssp.master import simulate, simulate_ssp
-from orchestration.ssp.reader import SspSystem
+from orchestration.ssp.reader import SspSystem, Variable, typed_value
 from orchestration.ssp.results import write_csv
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
@@ -602,6 +604,260 @@ def test_bad_run_requests(stub_ssp):
             simulate(system, stop_time=0.015)
         with pytest.raises(SspError, match="step size -0.01 refused"):
             simulate(system, stop_time=1.0, step_size=-0.01)
+        with pytest.raises(SspError, match=r"step 5 s is longer than the run \(1 s from 0 s\)"):
+            simulate(system, stop_time=1.0, step_size=5.0)
+        with pytest.raises(SspError, match=r"1e\+11 steps: its results \(1e\+11 rows x \d+ "
+                                           r"columns\) would need [\d.]+ TiB of memory, more "
+                                           r"than the 1 GiB a run may hold"):
+            simulate(system, stop_time=1e9)
+        with pytest.raises(SspError, match="the input is fed by controller.thrust_cmd_1"):
+            simulate(system, parameters={"plant.thrust_cmd_1": 1.0}, stop_time=0.02)
+        with pytest.raises(SspError, match="plant.noise_seed is an Integer: 1.5 is not a whole "
+                                           "number"):
+            simulate(system, parameters={"plant.noise_seed": 1.5}, stop_time=0.02)
+
+
+def test_the_size_limit_is_what_the_table_takes(stub_ssp, monkeypatch):
+    """The largest run the limit allows runs; one row more is refused before any FMU."""
+    with SspSystem(stub_ssp) as system:
+        plan = master.plan_run(system, stop_time=0.05)
+        assert (plan.n_steps, plan.rows) == (5, 6)
+        assert plan.columns == len(simulate(system, stop_time=0.05, progress=False).dtype.names)
+        limit = (plan.n_steps + 2) * plan.columns * 8   # the estimate counts two rows spare
+        monkeypatch.setattr(master, "MAX_RESULT_BYTES", limit)
+        assert len(simulate(system, stop_time=0.05, progress=False)) == 6
+        with pytest.raises(SspError, match=f"more than the {limit} bytes a run may hold"):
+            simulate(system, stop_time=0.06, progress=False)
+
+
+# -- values: one parser (issue 13 item 7) -------------------------------------------------------
+def _variable(kind, minimum=None, maximum=None):
+    return Variable("v", 1, kind, "parameter", "fixed", None, minimum, maximum)
+
+
+@pytest.mark.parametrize("kind, given, expected", [
+    ("Real", "2", 2.0), ("Real", "2.0", 2.0), ("Real", "2e0", 2.0), ("Real", " -0.5 ", -0.5),
+    ("Real", 3, 3.0), ("Real", 1.25, 1.25),
+    ("Integer", "3", 3), ("Integer", "3.0", 3), ("Integer", "3e2", 300), ("Integer", 7.0, 7),
+    ("Integer", "-2147483648", -2147483648), ("Integer", "2147483647", 2147483647),
+    ("Boolean", "true", True), ("Boolean", "FALSE", False), ("Boolean", "1", True),
+    ("Boolean", "0", False), ("Boolean", True, True), ("Boolean", 0, False),
+])
+def test_values_are_typed_by_their_variable(kind, given, expected):
+    value = typed_value(_variable(kind), given, "c.v")
+    assert value == expected and type(value) is type(expected)
+
+
+@pytest.mark.parametrize("kind, given, message", [
+    ("Real", "true", "c.v is a Real: true is not a number"),
+    ("Real", True, "c.v is a Real: True is not a number"),
+    ("Real", "abc", "c.v is a Real: abc is not a number"),
+    ("Real", "nan", "c.v is a Real: nan is not a finite number"),
+    ("Real", "-inf", "c.v is a Real: -inf is not a finite number"),
+    ("Real", "1e400", "c.v is a Real: 1e400 is not a finite number"),
+    ("Integer", "1.5", "c.v is an Integer: 1.5 is not a whole number"),
+    ("Integer", 1.5, "c.v is an Integer: 1.5 is not a whole number"),
+    ("Integer", "true", "c.v is an Integer: true is not a number"),
+    ("Integer", "nan", "c.v is an Integer: nan is not a whole number"),
+    ("Integer", "99999999999", "c.v = 99999999999 is out of range -2147483648..2147483647 "
+                               "(fmi2Integer's range)"),
+    ("Integer", "-2147483649", "out of range"),
+    ("Boolean", "0.5", "c.v is a Boolean: give true or false (or 1/0), not 0.5"),
+    ("Boolean", "2", "c.v is a Boolean: give true or false (or 1/0), not 2"),
+    ("Boolean", 2, "not 2"), ("Boolean", "yes", "not yes"),
+    ("String", "x", "c.v is of type String, which cannot be set"),
+])
+def test_a_value_its_variable_cannot_take_is_refused_naming_both(kind, given, message):
+    with pytest.raises(SspError, match=re.escape(message)):
+        typed_value(_variable(kind), given, "c.v")
+
+
+def test_an_integer_keeps_to_its_declared_range():
+    bounded = _variable("Integer", "0", "10")
+    assert typed_value(bounded, "10", "c.n") == 10
+    for outside in ("-1", "11"):
+        with pytest.raises(SspError, match=r"c.n = -?\d+ is out of range 0..10 \(as its "
+                                           r"modelDescription declares\)"):
+            typed_value(bounded, outside, "c.n")
+
+
+# -- sources and archives (issue 13 items 4 and 6) ----------------------------------------------
+OUTSIDE_MESSAGE = ("is outside the SSP {path} (sources must be inside the archive or folder; "
+                   "--allow-external-sources permits it)")
+
+
+def _archive_with(stub_ssp, target: Path, ssd=None, extra=(), controller=None) -> Path:
+    """The stand-in archive with every .ssd through ssd(text), and `extra` entries; the
+    controller FMU's bytes through controller(bytes)."""
+    def edit(name, data):
+        if name.endswith(".ssd") and ssd is not None:
+            data = ssd(data.decode()).encode()
+        if name == "resources/StubController.fmu" and controller is not None:
+            data = controller(data)
+        return name, data
+    target.write_bytes(rezip(stub_ssp.read_bytes(), edit, extra))
+    return target
+
+
+@pytest.fixture
+def outside(tmp_path, stub_fmus) -> Path:
+    """A folder outside every system, holding a copy of the controller FMU."""
+    folder = tmp_path / "outside"
+    folder.mkdir()
+    shutil.copy(stub_fmus["controller"], folder / "StubController.fmu")
+    return folder
+
+
+CONTROLLER_SOURCE = 'source="resources/StubController.fmu"'
+PLANT_SET = 'source="resources/plant.nominal.ssv"'
+
+
+@pytest.mark.parametrize("case", ["absolute", "parent", "file uri", "parameter set",
+                                  "passwd", "missing outside"])
+def test_a_source_outside_the_archive_is_refused_before_it_is_opened(stub_ssp, tmp_path,
+                                                                     outside, case):
+    """4.1-4.5: refused naming component, source and what to do; a missing outside file is
+    refused as outside (not as missing: it was never looked at), /etc/passwd is never
+    parsed."""
+    ups = "../" * (len(tmp_path.parts) + 3)
+    sources = {"absolute": (CONTROLLER_SOURCE, f'source="{outside}/StubController.fmu"'),
+               "parent": (CONTROLLER_SOURCE, f'source="{ups}{str(outside).lstrip("/")}'
+                                             '/StubController.fmu"'),
+               "file uri": (CONTROLLER_SOURCE, f'source="file://{outside}/StubController.fmu"'),
+               "parameter set": (PLANT_SET, f'source="{outside}/plant.nominal.ssv"'),
+               "passwd": (PLANT_SET, 'source="/etc/passwd"'),
+               "missing outside": (CONTROLLER_SOURCE, f'source="{outside}/Nothing.fmu"')}
+    old, new = sources[case]
+    crafted = _archive_with(stub_ssp, tmp_path / "crafted.ssp", ssd=lambda t: t.replace(old, new))
+    with pytest.raises(SspError, match=re.escape(OUTSIDE_MESSAGE.format(path=crafted))):
+        SspSystem(crafted)
+
+
+def test_external_sources_are_an_explicit_opt_in(stub_ssp, tmp_path, outside):
+    crafted = _archive_with(stub_ssp, tmp_path / "crafted.ssp", ssd=lambda t: t.replace(
+        CONTROLLER_SOURCE, f'source="{outside}/StubController.fmu"'))
+    with SspSystem(crafted, allow_external_sources=True) as system:
+        assert len(simulate(system, stop_time=0.02, progress=False)) == 3
+    relative = _archive_with(stub_ssp, tmp_path / "relative.ssp", ssd=lambda t: t.replace(
+        CONTROLLER_SOURCE, 'source="outside/StubController.fmu"'))
+    with pytest.raises(SspError, match="does not exist in"):
+        SspSystem(relative, allow_external_sources=True)        # inside: must be in the zip
+    beside = _archive_with(stub_ssp, tmp_path / "beside.ssp", ssd=lambda t: t.replace(
+        CONTROLLER_SOURCE, 'source="../outside/StubController.fmu"'))
+    with SspSystem(beside, allow_external_sources=True) as system:  # relative to the archive
+        assert system.components["controller"].source == "../outside/StubController.fmu"
+
+
+def test_a_folder_system_is_confined_after_resolving_links(unpacked, tmp_path, outside):
+    """4.6, 4.7: `..` out of an unpacked system, and a symbolic link inside it that leads
+    out; a link that stays inside is fine."""
+    _edit_ssd(unpacked, CONTROLLER_SOURCE, 'source="../outside/StubController.fmu"')
+    with pytest.raises(SspError, match=re.escape(OUTSIDE_MESSAGE.format(path=unpacked))):
+        SspSystem(unpacked)
+    _edit_ssd(unpacked, 'source="../outside/StubController.fmu"', CONTROLLER_SOURCE)
+    fmu = unpacked / "resources" / "StubController.fmu"
+    fmu.unlink()
+    fmu.symlink_to(outside / "StubController.fmu")
+    with pytest.raises(SspError, match="is outside the SSP"):
+        SspSystem(unpacked)
+    fmu.unlink()
+    shutil.copy(outside / "StubController.fmu", unpacked / "resources" / "real.fmu")
+    fmu.symlink_to("real.fmu")
+    with SspSystem(unpacked) as system:
+        assert len(simulate(system, stop_time=0.02, progress=False)) == 3
+
+
+def test_only_what_the_system_references_is_extracted(stub_ssp, tmp_path, monkeypatch):
+    """4.8: a large entry that nothing references is never written; one that is (inside an
+    FMU) is refused by the limit before it is written; the temp folder goes with the
+    system."""
+    padding = b"\0" * (8 << 20)
+    bomb = _archive_with(stub_ssp, tmp_path / "bomb.ssp",
+                         extra=[("resources/padding.bin", padding)])
+    assert bomb.stat().st_size < stub_ssp.stat().st_size + (1 << 20)
+    monkeypatch.setattr(archive, "MAX_EXTRACTED_BYTES", 4 << 20)
+    with SspSystem(bomb) as system:
+        written = sum(p.stat().st_size for p in system._temp.rglob("*") if p.is_file())
+        assert not (system._root / "resources" / "padding.bin").exists()
+        assert written < 4 << 20
+        temp = system._temp
+    assert not temp.exists()
+    inner = _archive_with(stub_ssp, tmp_path / "inner.ssp", controller=lambda fmu: rezip(
+        fmu, extra=[("resources/padding.bin", padding)]))
+    with pytest.raises(SspError, match=r"component 'controller': resources/StubController.fmu: "
+                                       r"entry resources/padding.bin is 8.0 MiB uncompressed; "
+                                       r"with what is extracted already that is more than the "
+                                       r"4.0 MiB an archive may unpack"):
+        SspSystem(inner)
+
+
+@pytest.mark.parametrize("entry, message", [
+    ("/etc/evil", "entry '/etc/evil' is an absolute path or leaves the archive"),
+    ("resources/../../evil", "entry 'resources/../../evil' is an absolute path or leaves"),
+    ("C:/evil", "entry 'C:/evil' is an absolute path or leaves"),
+    ("resources\\evil", "entry 'resources\\evil' is an absolute path or leaves"),
+])
+def test_an_archive_entry_that_leaves_the_archive_is_refused(stub_ssp, tmp_path, entry,
+                                                             message):
+    """6.6 for the .ssp and for an FMU in it; nothing is written outside."""
+    for where in ("ssp", "fmu"):
+        crafted = _archive_with(stub_ssp, tmp_path / f"{where}.ssp",
+                                extra=[(entry, b"x")] if where == "ssp" else (),
+                                controller=(lambda fmu: rezip(fmu, extra=[(entry, b"x")]))
+                                if where == "fmu" else None)
+        with pytest.raises(SspError, match=re.escape(message)):
+            SspSystem(crafted)
+    assert not Path("/etc/evil").exists() and not (tmp_path.parent / "evil").exists()
+
+
+def test_an_archive_with_a_link_or_too_many_entries_is_refused(stub_ssp, tmp_path, monkeypatch):
+    stream = io.BytesIO(stub_ssp.read_bytes())
+    with zipfile.ZipFile(stream, "a") as target:
+        link = zipfile.ZipInfo("resources/link")
+        link.external_attr = (0o120777 << 16)
+        target.writestr(link, "/etc/passwd")
+    linked = tmp_path / "linked.ssp"
+    linked.write_bytes(stream.getvalue())
+    with pytest.raises(SspError, match="entry 'resources/link' is a symbolic link: refused"):
+        SspSystem(linked)
+    monkeypatch.setattr(archive, "MAX_ENTRIES", 5)
+    with pytest.raises(SspError, match=r"auvms_stub.ssp: has \d+ entries \(limit 5\)"):
+        SspSystem(stub_ssp)
+
+
+def test_an_fmu_without_a_binary_for_this_platform_is_refused_at_read(stub_ssp, tmp_path):
+    """6.5"""
+    crafted = _archive_with(stub_ssp, tmp_path / "nobinary.ssp", controller=lambda fmu: rezip(
+        fmu, lambda name, data: None if name.startswith("binaries/") else (name, data)))
+    with pytest.raises(SspError, match=r"component 'controller': resources/StubController.fmu "
+                                       r"has no binaries/linux64/StubController.so \(platforms "
+                                       r"present: none\)"):
+        SspSystem(crafted)
+
+
+# -- stopping and the progress line (issue 13 items 5 and 9) ------------------------------------
+def test_a_stop_request_ends_the_run_between_steps(stub_ssp):
+    """The master tests the request once per step and frees every instance: the system runs
+    again afterwards."""
+    with SspSystem(stub_ssp) as system:
+        with interrupt.stop_on_signals():
+            interrupt.STOP.signal = signal.SIGTERM
+            with pytest.raises(interrupt.Interrupted, match=r"interrupted \(SIGTERM\)") as stop:
+                simulate(system, stop_time=0.05, progress=False)
+            assert stop.value.exit_code == 143
+        assert len(simulate(system, stop_time=0.02, progress=False)) == 3
+
+
+def test_an_error_after_a_progress_line_starts_a_line_of_its_own(stub_ssp, capsys, monkeypatch):
+    """9.6: the progress line is redrawn with \\r and has no newline while the run goes on;
+    a failure ends it first, so that the error is a line of its own."""
+    monkeypatch.setattr(master, "PROGRESS_INTERVAL_S", 0.0)
+    with SspSystem(stub_ssp) as system:
+        with pytest.raises(SspSimulationError):
+            simulate(system, parameters={"controller.fail_from": 0.03}, stop_time=0.05,
+                     progress=True)
+    err = capsys.readouterr().err
+    assert err.count("\r[ssp] auvms_stub: t = ") >= 2 and err.endswith("\n")
 
 
 def test_an_fmu_error_during_the_run_names_component_and_time(stub_ssp):

@@ -1,15 +1,20 @@
 """Robustness studies (`run.py sweep`): value specs, presets, bad input (exit 2 before any
-run), local and Dask execution with identical metrics, resume without repeating finished runs,
-failed and crashed runs recorded while the study goes on. Short runs (1 s) only."""
+run: typed like `run --set`, studies too large to run refused by their count), local and
+Dask execution with identical metrics and no temporary folder left, resume without repeating
+finished runs, failed and crashed runs recorded while the study goes on. Short runs (1 s)
+only."""
 import csv
+import gc
 import os
+import tempfile
 import threading
 import time
 
 import pytest
 
 from auvmslib.interface import CONTROLLERS
-from orchestration import cli, sweep, sweep_exec
+from orchestration import cli, sweep, sweep_exec, workers
+from orchestration.atomic import RESULTS_MARKER
 from orchestration.errors import UsageError
 from orchestration.metrics import METRIC_COLUMNS
 from orchestration.paths import ssp_path
@@ -45,9 +50,10 @@ def test_value_specs_lists_linear_and_log_ranges():
 
 
 @pytest.mark.parametrize("spec, fragment", [
-    ("lin:1:2:0", "empty range"), ("log:0:1:3", "START and STOP > 0"), ("1,abc", "'abc' is "
-     "not a number"), ("", "no values"), ("lin:1:2", "lin:START:STOP:COUNT"),
-    ("1,1", "repeats"), ("lin:1:2:2.5", "not a whole number"), ("1,nan", "finite")])
+    ("lin:1:2:0", "empty range"), ("log:0:1:3", "START and STOP > 0"),
+    ("", "no values"), ("lin:1:2", "lin:START:STOP:COUNT"),
+    ("1,1", "repeats"), ("lin:1:2:2.5", "not a whole number"), ("lin:1:nan:3", "finite"),
+    ("lin:1:2:100001", r"has 100001 values, more than a study may run \(100000\)")])
 def test_bad_value_specs(spec, fragment):
     with pytest.raises(UsageError, match=fragment):
         parse_values(spec, "--param controller.Kc")
@@ -107,11 +113,25 @@ def test_presets_run_counts_and_per_controller_mapping():
 
 
 @pytest.mark.parametrize("args, fragments", [
-    (["--param", "controller.no_such_gain=1,2"], ["unknown parameter path", "no_such_gain"]),
-    (["--param", "sonar.range=1,2"], ["unknown parameter path", "sonar"]),
+    (["--param", "controller.no_such_gain=1,2"], ["parameter override",
+                                                   "'no_such_gain' is not a variable"]),
+    (["--param", "sonar.range=1,2"], ["'sonar.range': no component of that name"]),
     (["--param", "controller.Kc=lin:1:5:0"], ["empty range"]),
-    (["--param", "controller.Kc=1,fast"], ["'fast' is not a number"]),
-    (["--param", "plant.noise_seed=1.5"], ["Integer", "whole number"]),
+    (["--param", "controller.Kc=1,fast"], ["controller.Kc is a Real: fast is not a number"]),
+    (["--param", "controller.Kc=1,nan"], ["controller.Kc is a Real: nan is not a finite"]),
+    (["--param", "plant.noise_seed=1.5"], ["plant.noise_seed is an Integer: 1.5 is not a "
+                                           "whole number"]),
+    (["--param", "plant.noise_seed=1,99999999999"], ["99999999999 is out of range"]),
+    (["--param", "controller.Kc=1", "--seeds", "1,99999999999"], ["plant.noise_seed = "
+                                                                  "99999999999 is out of range"]),
+    (["--param", "controller.Kc=1,2", "--seeds", "99999999999"],
+     ["more seeds than a study may run (100000)"]),
+    (["--param", "controller.Kc=1,2", "--seeds", "1-50000000"], ["more seeds than a study"]),
+    (["--param", "controller.Kc=lin:1:2:50000000"], ["50000000 values, more than a study"]),
+    (["--param", "controller.Kc=lin:1:2:1000", "--param", "controller.Gamma=lin:1:2:1000"],
+     ["the study has 1000000 runs, more than 100000"]),
+    (["--param", "plant.thrust_cmd_1=1,2"], ["the input is fed by controller.thrust_cmd_1"]),
+    (["--param", "controller.Kc=1", "--stop-time", "0.5"], ["need a run of at least 0.9 s"]),
     (["--param", "controller.ee_x_m=1,2"], ["not a parameter"]),
     (["--preset", "gamma", "-c", "smc"], ["no disturbance estimator"]),
     (["--preset", "lambda", "-c", "pid"], ["PID has no separate error-dynamics slope"]),
@@ -120,12 +140,15 @@ def test_presets_run_counts_and_per_controller_mapping():
     ([], ["nothing to sweep"]),
     (["--param", "controller.Kc=1", "--metric", "speed"], ["unknown"]),
     (["--param", "controller.Kc=1", "--step", "0.07"], ["whole number of steps"]),
+    (["--param", "controller.Kc=1", "--stop-time", "1e9"], ["more than the 1 GiB"]),
     (["--param", "controller.Kc=1", "--scheduler", "tcp://127.0.0.1:1", "-j", "2"],
      ["apply to local execution"]),
 ])
 def test_bad_input_is_one_line_exit_2_before_any_run(tmp_path, capsys, args, fragments):
     out = tmp_path / "study"
-    code, stdout, stderr = sweep_main(capsys, *args, "--stop-time", STOP, "-o", out, "-q")
+    if "--stop-time" not in args:
+        args = [*args, "--stop-time", STOP]
+    code, stdout, stderr = sweep_main(capsys, *args, "-o", out, "-q")
     lines = [line for line in stderr.splitlines() if not line.startswith("[")]
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), stderr
     assert all(f in lines[0] for f in fragments), lines[0]
@@ -136,8 +159,14 @@ def test_bad_input_is_one_line_exit_2_before_any_run(tmp_path, capsys, args, fra
 METRICS = list(METRIC_COLUMNS)
 
 
-def test_local_and_dask_executions_give_identical_metrics(tmp_path):
+def test_local_and_dask_executions_give_identical_metrics(tmp_path, monkeypatch):
+    """...and neither leaves a temporary folder (5.4: each worker used to leave one per
+    system)."""
     from distributed import LocalCluster
+    temp = tmp_path / "tmp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
+    monkeypatch.setenv("TMPDIR", str(temp))
     args = ["--param", "controller.Kc=2,20", "--seeds", "2", "--stop-time", STOP, "-q"]
     results = {}
     study, specs = _study(*args, "-o", str(tmp_path / "local"))
@@ -155,6 +184,8 @@ def test_local_and_dask_executions_give_identical_metrics(tmp_path):
     assert results["local"] == results["dask"]          # the same digits, hence bit for bit
     noisy = {tuple(v) for v in results["local"].values()}
     assert len(noisy) == 4                               # seeds and gains do change the runs
+    gc.collect()                # the Dask threads' systems, as at the end of a worker process
+    assert [p.name for p in temp.iterdir() if p.name != "dask-scratch-space"] == []
 
 
 def test_resume_repeats_no_finished_run(tmp_path, capsys):
@@ -205,7 +236,7 @@ def test_a_crashed_worker_fails_only_its_run(tmp_path):
     study, specs = _study("--param", "controller.Kc=5", "--stop-time", "60",
                           "-o", str(tmp_path))
     long_run = specs[0].as_dict()
-    worker = sweep_exec._Worker(timeout=None)
+    worker = workers.Worker(timeout=None)
     try:
         def crash():
             while worker.process is None:
@@ -214,20 +245,23 @@ def test_a_crashed_worker_fails_only_its_run(tmp_path):
             os.kill(worker.process.pid, 9)
         killer = threading.Thread(target=crash)
         killer.start()
-        record = worker.run(long_run)
+        with pytest.raises(workers.WorkerError, match=r"died after [\d.]+ s \(signal SIGKILL\)"):
+            worker.call(sweep_exec.execute_run, long_run)
         killer.join()
-        assert record["status"] == "failed" and "died" in record["error"]
-        assert "SIGKILL" in record["error"]
-        short = dict(long_run, stop_time=0.5)
-        assert worker.run(short)["status"] == "ok"        # a new worker took over
+        short = dict(long_run, stop_time=0.9)
+        assert worker.call(sweep_exec.execute_run, short)["status"] == "ok"   # a new worker
     finally:
-        worker.kill()
-    timed = sweep_exec._Worker(timeout=0.5)
+        worker.stop()
+    timed = workers.Worker(timeout=0.5)
     try:
-        record = timed.run(long_run)
-        assert record["status"] == "failed" and "timed out after 0.5 s" in record["error"]
+        with pytest.raises(workers.WorkerError, match="timed out after 0.5 s"):
+            timed.call(sweep_exec.execute_run, long_run)
+        assert timed.process is None            # stopped, and reaped
     finally:
-        timed.kill()
+        timed.stop()
+    record = sweep_exec.failed_record(long_run, sweep_exec._described(
+        workers.WorkerError("timed out after 0.5 s (the worker process was stopped)")))
+    assert record["error"] == "timed out after 0.5 s (the worker process was stopped)"
 
 
 def test_progress_line_counts_and_time_left():
@@ -258,3 +292,29 @@ def test_a_study_folder_runs_one_sweep_at_a_time(tmp_path, capsys):
         held.close()
     assert code == 2 and "in use by another sweep" in stderr
     assert not (out / "runs.csv").exists()
+
+
+@pytest.mark.parametrize("foreign, fragment", [
+    ("notes.txt", "is not a study folder (it holds notes.txt)"),
+    (RESULTS_MARKER, "is a results folder of run"),
+])
+def test_a_study_folder_is_never_a_users_folder(tmp_path, capsys, foreign, fragment):
+    """A sweep writes summary.md, runs.csv and figures into its folder: a folder that is not
+    a study's is refused (item 1 for sweeps), a study's own one resumes."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / foreign).write_text("mine")
+    code, _, stderr = sweep_main(capsys, "--param", "controller.Kc=1", "--stop-time", STOP,
+                                 "-o", out, "-q")
+    assert code == 2 and fragment in stderr and len(stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in out.iterdir()) == [foreign]
+
+
+def test_partial_files_of_a_killed_sweep_go_at_the_next_start(tmp_path, capsys):
+    out = tmp_path / "study"
+    args = ["--param", "controller.Kc=1", "--stop-time", STOP, "-o", out, "-j", "1", "-q"]
+    assert sweep_main(capsys, *args)[0] == 0
+    torn = out / ".summary.md.partial-0123456789ab"
+    torn.write_text("half")
+    assert sweep_main(capsys, *args)[0] == 0
+    assert not torn.exists()
