@@ -19,14 +19,16 @@ import argparse
 import math
 import os
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 from auvmslib.interface import CONTROLLERS, PAPER_SCENARIO, PARAMETER_SETS
 
-from orchestration import interrupt, runs, sweep, sweep_exec, sweep_report
+from orchestration import interrupt, runs, sweep, sweep_exec, sweep_report, systems
 from orchestration.build import build_all
 from orchestration.errors import SspError, UsageError
 from orchestration.paths import REFERENCE_DIR, RESULTS_DIR
+from orchestration.systems import DEFAULT_VARIANT, VARIANTS
 
 # The systems' parameter sets, the default (the paper's scenario) first.
 SCENARIOS = (PAPER_SCENARIO, *(s for s in PARAMETER_SETS if s != PAPER_SCENARIO))
@@ -97,6 +99,15 @@ def make_parser() -> argparse.ArgumentParser:
                        metavar="COMPONENT.VARIABLE=VALUE",
                        help="override a parameter after the parameter set (repeatable), e.g. "
                             "--set controller.Kc=10 --set plant.noise_seed=3")
+        p.add_argument("--variant", choices=tuple(VARIANTS),
+                       help=f"the FMUs of the project's systems: 'native' (C, "
+                            f"build/fmus/native/) or 'python' (pythonfmu, the model library "
+                            f"as it is; build/fmus/); default: {DEFAULT_VARIANT}")
+        p.add_argument("--fmu", action="append", type=systems.parse_swap, default=[],
+                       metavar="COMPONENT=FILE",
+                       help="swap a component (trajectory, controller, plant) for this FMU, "
+                            "checked against the component's contract first (repeatable; a "
+                            "controller runs as a system of its own beside those of -c)")
         p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
 
     run = commands.add_parser("run", help="run a scenario and write results (default command)")
@@ -132,24 +143,48 @@ def external_sources(parser: argparse.ArgumentParser) -> None:
                              "archive or folder (refused otherwise)")
 
 
+@contextmanager
+def selected_systems(args, default):
+    """The systems the command runs (orchestration/systems.py): the user's --ssp files, or
+    the project's on the chosen variant with the --fmu swaps."""
+    ssp_files = getattr(args, "ssp", None)
+    systems.check_variant_option(args.variant, ssp_files, args.fmu)
+    if ssp_files:
+        yield systems.Selection(runs.named_systems(args.controller, ssp_files), None)
+        return
+    with systems.selected(args.controller, default, args.variant, args.fmu,
+                          args.quiet) as selection:
+        yield selection
+
+
 def command_run(args) -> int:
-    systems = runs.named_systems(args.controller, args.ssp)
     output = args.output or RESULTS_DIR / args.scenario
-    print(runs.compare_scenario(systems, args.scenario, assignments(args.set), args.stop_time,
-                                args.step, args.jobs, output, args.quiet,
-                                args.allow_external_sources))
+    with selected_systems(args, CONTROLLERS) as selection:
+        print(runs.compare_scenario(selection.systems, args.scenario, assignments(args.set),
+                                    args.stop_time, args.step, args.jobs, output, args.quiet,
+                                    args.allow_external_sources, selection.provenance()))
     return 0
 
 
 def command_regress(args) -> int:
     scenarios = [args.scenario] if args.scenario else SCENARIOS
-    return runs.regress(runs.named_systems(args.controller), scenarios, assignments(args.set),
-                        args.stop_time, args.step, args.references, args.update, args.quiet)
+    with selected_systems(args, CONTROLLERS) as selection:
+        print(f"regress: {systems.VARIANT_DESCRIPTIONS[selection.variant]} "
+              f"({selection.provenance()['fmus']}/)"
+              + "".join(f", {option}" for option in selection.swaps), flush=True)
+        return runs.regress(selection.systems, scenarios, assignments(args.set),
+                            args.stop_time, args.step, args.references, args.update,
+                            args.quiet)
 
 
 def command_sweep(args) -> int:
+    with selected_systems(args, ("rsiflc",)) as selection:
+        return _sweep(args, selection.systems)
+
+
+def _sweep(args, chosen: dict[str, Path]) -> int:
     args.set = assignments(args.set)
-    study = sweep.define_study(args)
+    study = sweep.define_study(args, chosen)
     sweep.check_execution_options(args)
     specs = sweep.expand(study)
     if args.dry_run:
@@ -209,6 +244,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _error(message, code: int) -> int:
-    """Print `error: message` as one line of its own, return the exit code."""
-    print(f"error: {' '.join(str(message).split())}", file=sys.stderr, flush=True)
+    """Print `error: message` as one line of its own (one per line of a ContractError),
+    return the exit code."""
+    for line in getattr(message, "lines", None) or [message]:
+        print(f"error: {' '.join(str(line).split())}", file=sys.stderr, flush=True)
     return code

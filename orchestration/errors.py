@@ -6,6 +6,15 @@ class UsageError(Exception):
     """A problem with what the user asked for."""
 
 
+class ContractError(UsageError):
+    """An FMU that does not meet its component's contract: one line per variable (`lines`),
+    each printed as an `error:` line of its own."""
+
+    def __init__(self, lines: list[str]):
+        super().__init__("; ".join(lines))
+        self.lines = list(lines)
+
+
 class SspError(Exception):
     """A problem with an SSP file, the request or the run; the message is one line."""
 

@@ -99,11 +99,27 @@ def table_iv_markdown(metrics_by_controller: Mapping[str, Mapping]) -> str:
     return "\n".join(sections)
 
 
+def provenance_lines(provenance: Mapping | None) -> list[str]:
+    """The FMUs a run used (orchestration.systems.Selection.provenance) as list items."""
+    if not provenance:
+        return []
+    if "variant" not in provenance:
+        return [f"- system '{name}': {path}" for name, path in provenance["systems"].items()]
+    lines = [f"- variant: {provenance['variant']} (the FMUs of {provenance['fmus']}/)"]
+    lines += [f"- {option}: model {about['model']}, GUID {about['guid']}"
+              for option, about in provenance.get("swapped", {}).items()]
+    lines += [f"- note: {note}" for note in provenance.get("notes", [])]
+    return lines
+
+
 def report_markdown(metrics_by_controller: Mapping[str, Mapping], scenario_name: str,
-                    sampling_note: str, key: str, figure_links: Sequence[str]) -> str:
+                    sampling_note: str, key: str, figure_links: Sequence[str],
+                    provenance: Mapping | None = None) -> str:
     parts = [f"# Scenario '{scenario_name}': tracking results\n",
-             f"Sampling: {sampling_note}\n",
-             "## Paper's Table IV (m), as printed\n", paper_table() + "\n"]
+             f"Sampling: {sampling_note}\n"]
+    if provenance:
+        parts += ["FMUs:\n", "\n".join(provenance_lines(provenance)) + "\n"]
+    parts += ["## Paper's Table IV (m), as printed\n", paper_table() + "\n"]
     for kind in ERROR_KINDS:
         parts += [f"## Ours: {ERROR_TITLES[kind]}\n",
                   f"Sampling: {_describe(metrics_by_controller, key, kind)}.\n",
@@ -119,10 +135,12 @@ def report_markdown(metrics_by_controller: Mapping[str, Mapping], scenario_name:
 def write_report(metrics_by_controller: Mapping[str, Mapping], out_dir: Path,
                  scenario_name: str, sampling_note: str, *,
                  figure_paths: Sequence[Path] | None = None,
-                 sampling_key: str = PAPER_SAMPLING.key) -> list[Path]:
+                 sampling_key: str = PAPER_SAMPLING.key,
+                 provenance: Mapping | None = None) -> list[Path]:
     """Write metrics.json, table_iv.md, table_iv.csv and report.md into out_dir; returns
     their paths. report.md shows the `sampling_key` sampling beside the paper's table and
-    links `figure_paths` (default: the PNG files already under out_dir)."""
+    links `figure_paths` (default: the PNG files already under out_dir); `provenance` (the
+    FMUs the runs used) goes into metrics.json ("fmus") and report.md."""
     out_dir = Path(out_dir)
     if sampling_key not in _sampling_keys(metrics_by_controller):
         raise KeyError(f"metrics have no sampling '{sampling_key}' for every controller "
@@ -131,6 +149,7 @@ def write_report(metrics_by_controller: Mapping[str, Mapping], out_dir: Path,
         figure_paths = sorted(out_dir.rglob("*.png"))
     links = [os.path.relpath(Path(p).resolve(), out_dir.resolve()) for p in figure_paths]
     document = {"scenario": scenario_name, "sampling_note": sampling_note,
+                **({"fmus": dict(provenance)} if provenance else {}),
                 "controllers": {c: metrics_by_controller[c]
                                 for c in _controllers(metrics_by_controller)}}
     contents = {
@@ -138,6 +157,6 @@ def write_report(metrics_by_controller: Mapping[str, Mapping], out_dir: Path,
         "table_iv.md": table_iv_markdown(metrics_by_controller),
         "table_iv.csv": table_iv_csv(metrics_by_controller),
         "report.md": report_markdown(metrics_by_controller, scenario_name, sampling_note,
-                                     sampling_key, links),
+                                     sampling_key, links, provenance),
     }
     return [write_text_atomic(out_dir / name, text) for name, text in contents.items()]

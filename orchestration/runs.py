@@ -139,11 +139,13 @@ def simulate_all(systems: dict[str, Path], scenario: str, parameters: dict[str, 
 
 def compare_scenario(systems: dict[str, Path], scenario: str, parameters: dict, stop_time,
                      step, jobs: int, output: Path, quiet: bool,
-                     allow_external_sources: bool = False) -> Path:
+                     allow_external_sources: bool = False, provenance: dict | None = None
+                     ) -> Path:
     """Run every system and write into `output` (replaced atomically, if it may be:
     atomic.check_output_dir): <name>.csv per system, metrics.json, table_iv.md,
-    table_iv.csv, the figures and report.md; returns the path of report.md. Everything is
-    checked before the first run."""
+    table_iv.csv, the figures and report.md (with `provenance`, the FMUs the systems are
+    made of: orchestration.systems); returns the path of report.md. Everything is checked
+    before the first run."""
     started = time.perf_counter()
     prepare_output_dir(output, systems.values())
     typed = check_runs(systems, scenario, parameters, stop_time, step, allow_external_sources)
@@ -154,7 +156,8 @@ def compare_scenario(systems: dict[str, Path], scenario: str, parameters: dict, 
         interrupt.check()
         figures = write_figures(results, folder)
         interrupt.check()
-        write_report(metrics, folder, scenario, SAMPLING_NOTE, figure_paths=figures)
+        write_report(metrics, folder, scenario, SAMPLING_NOTE, figure_paths=figures,
+                     provenance=provenance)
         interrupt.check()
     _say(quiet, f"wrote {output} in {time.perf_counter() - started:.1f} s")
     return output / "report.md"

@@ -370,14 +370,17 @@ def _preset_or_refuse(chosen: Preset, controllers: Sequence[str]) -> None:
                              f"{reason or 'no analogous parameter'}")
 
 
-def define_study(args) -> Study:
-    """The study the command line asks for (checks what can be checked without the FMUs)."""
+def define_study(args, systems: dict[str, Path] | None = None) -> Study:
+    """The study the command line asks for (checks what can be checked without the FMUs), of
+    `systems` (name -> .ssp; default: those of -c or --ssp)."""
     axes = [parse_param(text) for text in (args.param or [])]
     chosen = preset(args.preset) if args.preset else None
     if getattr(args, "ssp", None) and chosen is not None:
         raise UsageError("presets map their parameter per controller: use --param with "
                          "--ssp, or -c with --preset")
-    systems = named_systems(args.controller, getattr(args, "ssp", None), default=("rsiflc",))
+    if systems is None:
+        systems = named_systems(args.controller, getattr(args, "ssp", None),
+                                default=("rsiflc",))
     if chosen is not None:
         _preset_or_refuse(chosen, list(systems))
         axes.insert(0, chosen.axis)

@@ -38,7 +38,7 @@ LAYERS = {
     "orchestration.ssp.reader": 12,
     "orchestration.ssp.master": 13, "orchestration.ssp.builder": 13,
     "orchestration.native_codegen": 14, "orchestration.native_build": 14,
-    "orchestration.build": 14,
+    "orchestration.build": 14, "orchestration.systems": 14,
     "orchestration.metrics": 15,
     "orchestration.figures": 16, "orchestration.report": 16, "orchestration.regression": 16,
     "orchestration.in_process": 16,

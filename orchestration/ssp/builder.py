@@ -127,8 +127,11 @@ def _check_connections(descriptions: dict) -> None:
                                 f"differ ({units[0]} vs {units[1]})")
 
 
-def _read_parameter_set(source: ParameterSetSource, description) -> list[str]:
-    """Check one .ssv against the schema and the FMU; returns its parameter names."""
+def _read_parameter_set(source: ParameterSetSource, description,
+                        foreign: bool = False) -> tuple[list[str], list[str], etree._Element]:
+    """Check one .ssv against the schema and the FMU; returns its parameter names, the names
+    left out and the set's document. A parameter the FMU lacks is an error, unless the FMU is
+    `foreign` (a user's, for a component of the contract): then it is left out of the set."""
     what = str(source.path.relative_to(PROJECT_ROOT)) \
         if source.path.is_relative_to(PROJECT_ROOT) else str(source.path)
     try:
@@ -139,16 +142,20 @@ def _read_parameter_set(source: ParameterSetSource, description) -> list[str]:
     if root.get("name") != source.name:
         raise SspBuildError(f"{what}: the set is named '{root.get('name')}', the file name "
                             f"says '{source.name}'")
-    variables, names = _variables(description), []
-    for parameter in root.iterfind("ssv:Parameters/ssv:Parameter", NS):
+    variables, names, left_out = _variables(description), [], []
+    for parameter in list(root.iterfind("ssv:Parameters/ssv:Parameter", NS)):
         name = parameter.get("name")
         kind = etree.QName(next(c for c in parameter if isinstance(c.tag, str))).localname
         variable = variables.get(name)
         if variable is None or variable.causality != "parameter" or variable.type != kind:
+            if foreign:
+                left_out.append(name)
+                parameter.getparent().remove(parameter)
+                continue
             raise SspBuildError(f"{what}: '{name}' is not a {kind} parameter of "
                                 f"{description.coSimulation.modelIdentifier}")
         names.append(name)
-    return names
+    return names, left_out, root
 
 
 # -- writing the system description ----------------------------------------------------------
@@ -244,21 +251,40 @@ def _xml_bytes(root) -> bytes:
 
 def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[str, Path],
               parameter_set_dir: Path = PARAMETER_SET_DIR,
-              default_set: str = DEFAULT_PARAMETER_SET) -> Path:
+              default_set: str = DEFAULT_PARAMETER_SET,
+              foreign: frozenset[str] = frozenset(),
+              left_out: dict[str, list[str]] | None = None) -> Path:
     """Write the archive `target` for the components `fmus` (name -> FMU file), its
-    SystemStructure.ssd binding `default_set`."""
+    SystemStructure.ssd binding `default_set`. The FMUs of the components in `foreign` are a
+    user's: they get the parameters of each set that they have, and the rest are left out
+    (recorded in `left_out`, if given: '<component>.<set>' -> parameter names)."""
     missing = [str(p) for p in fmus.values() if not p.is_file()]
     if missing:
         raise SspBuildError(f"{system_name}: FMU not built: {', '.join(missing)}")
+    names = [p.name for p in fmus.values()]
+    twice = next((n for n in names if names.count(n) > 1), None)
+    if twice:
+        raise SspBuildError(f"{system_name}: two components' FMUs are named {twice} (each is "
+                            "resources/<file name> in the archive): rename one")
     descriptions = {c: read_model_description(p) for c, p in fmus.items()}
     _check_connections(descriptions)
-    bindings = parameter_set_sources(fmus, parameter_set_dir)
     parameter_names: dict[str, list[str]] = {}
-    for binding in bindings:
-        for name in _read_parameter_set(binding, descriptions[binding.component]):
+    bindings, set_files = [], {}
+    left_out = {} if left_out is None else left_out
+    for binding in parameter_set_sources(fmus, parameter_set_dir):
+        names, dropped, document = _read_parameter_set(
+            binding, descriptions[binding.component], binding.component in foreign)
+        if dropped:
+            left_out[f"{binding.component}.{binding.name}"] = dropped
+        if not names:       # nothing of the set applies to this FMU: no binding
+            continue
+        bindings.append(binding)
+        set_files[binding.resource] = _xml_bytes(document) if dropped \
+            else binding.path.read_bytes()
+        for name in names:
             if name not in parameter_names.setdefault(binding.component, []):
                 parameter_names[binding.component].append(name)
-    set_names = list(dict.fromkeys(b.name for b in bindings))
+    set_names = list(dict.fromkeys(b.name for b in parameter_set_sources(fmus, parameter_set_dir)))
     if set_names and default_set not in set_names:
         raise SspBuildError(f"{system_name}: the default parameter set '{default_set}' has no "
                             f"files in {parameter_set_dir} (sets found: {', '.join(set_names)})")
@@ -271,8 +297,7 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
                             [b for b in bindings if b.name == set_name], parameter_names)
         validate_against_schema(root, "ssd", f"{system_name}/{file_name}")
         files[file_name] = _xml_bytes(root)
-    for binding in bindings:
-        files[binding.resource] = binding.path.read_bytes()
+    files.update(set_files)
     for fmu in fmus.values():
         files[f"resources/{fmu.name}"] = fmu.read_bytes()
     target.parent.mkdir(parents=True, exist_ok=True)
