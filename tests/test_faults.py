@@ -325,8 +325,8 @@ def test_a_single_run_stops_on_a_signal_with_one_line(tmp_path, signum, code):
     glued to the progress line), nothing left."""
     marker = f"faults-single-{os.getpid()}-{signum}"
     output, temp = tmp_path / "out", tmp_path / "tmp"
-    process = start_cli("-c", "rsiflc", "--stop-time", "120", "-j", "1", "-o", output,
-                        temp=temp, marker=marker)
+    process = start_cli("-c", "rsiflc", "--variant", "python", "--stop-time", "120", "-j", "1",
+                        "-o", output, temp=temp, marker=marker)       # python: still running
     started = time.monotonic()
     while not _ours(temp) and time.monotonic() - started < 60:
         time.sleep(POLL_S)
@@ -334,7 +334,7 @@ def test_a_single_run_stops_on_a_signal_with_one_line(tmp_path, signum, code):
     os.killpg(process.pid, signum)                    # as a terminal's Ctrl-C does
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == code, stderr
-    assert "[ssp] auvms_rsiflc: t = " in stderr           # a progress line was drawn
+    assert "[ssp] auvms_rsiflc_paper: t = " in stderr     # a progress line was drawn
     name = signal.Signals(signum).name
     assert error_lines(stderr) == [f"error: interrupted ({name}); no results were written"]
     assert wait_for_no_processes(marker) == []

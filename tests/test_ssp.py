@@ -8,6 +8,7 @@ real archives are checked too.
 """
 from __future__ import annotations
 
+import io
 import json
 import math
 import re
@@ -832,7 +833,7 @@ def outside(tmp_path, stub_fmus) -> Path:
 
 
 CONTROLLER_SOURCE = 'source="resources/StubController.fmu"'
-PLANT_SET = 'source="resources/plant.nominal.ssv"'
+PLANT_SET = 'source="resources/plant.paper.ssv"'
 
 
 @pytest.mark.parametrize("case", ["absolute", "parent", "file uri", "parameter set",
@@ -898,11 +899,13 @@ def test_only_what_the_system_references_is_extracted(stub_ssp, tmp_path, monkey
     bomb = _archive_with(stub_ssp, tmp_path / "bomb.ssp",
                          extra=[("resources/padding.bin", padding)])
     assert bomb.stat().st_size < stub_ssp.stat().st_size + (1 << 20)
-    monkeypatch.setattr(archive, "MAX_EXTRACTED_BYTES", 4 << 20)
+    # Above what the system needs unpacked (the pythonfmu plant: about 5 MiB), below the
+    # padding.
+    monkeypatch.setattr(archive, "MAX_EXTRACTED_BYTES", 7 << 20)
     with SspSystem(bomb) as system:
         written = sum(p.stat().st_size for p in system._temp.rglob("*") if p.is_file())
         assert not (system._root / "resources" / "padding.bin").exists()
-        assert written < 4 << 20
+        assert written < 7 << 20
         temp = system._temp
     assert not temp.exists()
     inner = _archive_with(stub_ssp, tmp_path / "inner.ssp", controller=lambda fmu: rezip(
@@ -910,7 +913,7 @@ def test_only_what_the_system_references_is_extracted(stub_ssp, tmp_path, monkey
     with pytest.raises(SspError, match=r"component 'controller': resources/StubController.fmu: "
                                        r"entry resources/padding.bin is 8.0 MiB uncompressed; "
                                        r"with what is extracted already that is more than the "
-                                       r"4.0 MiB an archive may unpack"):
+                                       r"7.0 MiB an archive may unpack"):
         SspSystem(inner)
 
 
