@@ -1,26 +1,37 @@
-"""Benchmark: what the 180 s paper scenario costs, through the FMUs and without them.
+"""Benchmark: what the 180 s paper scenario costs, in each form of the FMUs and without FMI.
 
     python3 orchestration/bench.py [-c CONTROLLER] [--repeat N] [--stop-time S]
-                                   [--skip {libcosim,run-py,breakdown}] [--json FILE]
-                                   [--compare EARLIER.json]
+                                   [--skip {libcosim,floor,inprocess,run-py,sweep,breakdown}]
+                                   [--sweep-stop-time S] [--json FILE] [--compare EARLIER.json]
 
 In one run on one machine it measures, per controller, several repetitions each in a fresh
-process (so every figure starts cold and peak memory is the run's own):
-- cosim:     the SSP system (build/ssp/<controller>.ssp, set 'paper') through the FMUs and our
-             master (orchestration/ssp/master.py);
-- inprocess: the same closed loop from the model and controller libraries directly
-             (orchestration/in_process.py, auvmslib.closed_loop: same integrator, same step,
-             same Jacobi exchange, no FMI), the floor that FMI overhead is measured from;
-- libcosim:  the same .ssp in libcosim (libcosimpy);
-- run.py:    `python orchestration/run.py` with no arguments but -q -o (all four controllers,
-             figures, report), FMUs already built;
-and one instrumented repetition of cosim and inprocess for a breakdown per communication step:
-plant integration, controller, trajectory, FMI calls and data exchange, master loop.
+process (so every figure starts cold and peak memory is the run's own), interleaved (each
+repetition runs every kind once, so that a drift of the machine's speed hits all alike):
+- python:           the SSP system on the pythonfmu FMUs (build/ssp/auvms_<c>.ssp, set
+                    'paper') through our master (orchestration/ssp/master.py);
+- python-inprocess: the same closed loop from the Python model library directly
+                    (orchestration/in_process.py, auvmslib.closed_loop: same integrator, step
+                    and Jacobi exchange, no FMI), the floor of the pythonfmu FMUs;
+- native:           the SSP system on the native C FMUs (auvms_<c>_native.ssp) through our
+                    master;
+- native-libcosim:  the same native .ssp in libcosim (libcosimpy);
+- native-floor:     the native FMUs in the project's C host (tests/native/fmi2_host.c,
+                    compiled here with gcc): one C process calling fmi2DoStep, fmi2GetReal and
+                    fmi2SetReal directly, no Python; the floor of the native FMUs (it records
+                    the end effector every step, as a master records its outputs);
+then, whole processes, `python orchestration/run.py -q -o DIR` (all four controllers,
+figures, report) and the Fig. 15(a) study for the four controllers (`run.py sweep --preset kc
+-c rsiflc -c cflc -c smc -c pid`, 132 runs on all cores), each with --variant python and
+--variant native, interleaved; and one instrumented repetition of python and
+python-inprocess for a breakdown per communication step (plant integration, controller,
+trajectory, FMI calls and data exchange, master loop).
 
-It prints medians, the spread (min..max), real-time factors, the ratios cosim/inprocess and
-libcosim/cosim, and peak memory, and writes all figures as JSON (default
-results/bench/bench.json) so a later run can be compared with --compare. Timings are wall
-times of the simulation alone, measured inside each child process.
+It prints medians, the spread (min..max), real-time factors, the ratios (of the medians;
+paired per repetition, which cancels a drift of the machine's speed; of the fastest
+repetitions, which a slowed machine cannot make faster), how far the final end effector of
+each kind is from the native run's, and peak memory, and writes all figures as JSON (default
+results/bench/bench.json) so a later run can be compared with --compare. Timings of the
+kinds are wall times of the simulation alone, measured inside each child process.
 """
 from __future__ import annotations
 
@@ -54,14 +65,28 @@ from auvmslib.interface import CONTROLLERS, PAPER_SCENARIO, PLANT, PLANT_COMPONE
 
 from orchestration.build import build_all
 from orchestration.in_process import closed_loop_objects
+from orchestration.native_build import fmi2_headers
 from orchestration.paths import PROJECT_ROOT, RESULTS_DIR, ssp_path
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
+from orchestration.sweep import PRESETS
 
 SCENARIO = PAPER_SCENARIO
-KINDS = ("cosim", "inprocess", "libcosim")
+# kind -> (variant of the FMUs: None for the pythonfmu FMUs, what measures it, --skip name)
+KINDS = {"python": (None, "master", None),
+         "python-inprocess": (None, "inprocess", "inprocess"),
+         "native": ("native", "master", None),
+         "native-libcosim": ("native", "libcosim", "libcosim"),
+         "native-floor": ("native", "floor", "floor")}
+REFERENCE_KIND = "native"
+# (numerator, denominator) of each ratio printed; each only when both kinds ran.
+RATIOS = (("python", "native"), ("python", "python-inprocess"), ("native-libcosim", "native"),
+          ("native", "native-floor"))
+VARIANTS = ("python", "native")         # run.py's and the sweep's --variant, before and after
+C_HOST_SOURCE = PROJECT_ROOT / "tests" / "native" / "fmi2_host.c"
+SWEEP_PRESET = ("--preset", "kc", "-c", "rsiflc", "-c", "cflc", "-c", "smc", "-c", "pid")
 DEFAULT_JSON = RESULTS_DIR / "bench" / "bench.json"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 CHILD_FLAG = "--child"
 
 
@@ -93,21 +118,26 @@ class _Timers:
         return self.wrap(f"doStep {component}" if name == "fmi2DoStep" else name[4:], function)
 
 
-def _measure_cosim(controller: str, stop_time: float, breakdown: bool) -> dict:
+def _final_ee(result) -> list[float]:
+    return [float(result[column(PLANT_COMPONENT, name)][-1]) for name in ("ee_x", "ee_y")]
+
+
+def _measure_master(ssp: Path, stop_time: float, breakdown: bool, host: str) -> dict:
     timers = _Timers()
-    with SspSystem(ssp_path(controller)) as system:
+    with SspSystem(ssp) as system:
         started = time.perf_counter()
         result = simulate(system, parameter_set=SCENARIO, stop_time=stop_time, progress=False,
                           instrument=timers.fmi_call if breakdown else None)
         wall = time.perf_counter() - started
     return {"wall_s": wall, "steps": len(result) - 1, "timers": dict(timers.seconds),
-            "final_ee": [float(result[column(PLANT_COMPONENT, name)][-1])
-                         for name in ("ee_x", "ee_y")]}
+            "final_ee": _final_ee(result)}
 
 
-def _measure_inprocess(controller: str, stop_time: float, breakdown: bool) -> dict:
-    with SspSystem(ssp_path(controller)) as system:
+def _measure_inprocess(ssp: Path, stop_time: float, breakdown: bool, host: str) -> dict:
+    with SspSystem(ssp) as system:
         values, step = system.parameter_values(SCENARIO), system.step_size
+        controller = next(c for c in CONTROLLERS.values()
+                          if c.model.name == system.components["controller"].model_name).key
     plant, trajectory, law = closed_loop_objects(controller, values)
     timers = _Timers()
     if breakdown:
@@ -121,13 +151,13 @@ def _measure_inprocess(controller: str, stop_time: float, breakdown: bool) -> di
             "final_ee": [float(v) for v in rows["ee"][-1]]}
 
 
-def _measure_libcosim(controller: str, stop_time: float, breakdown: bool) -> dict:
-    with SspSystem(ssp_path(controller)) as system:
+def _measure_libcosim(ssp: Path, stop_time: float, breakdown: bool, host: str) -> dict:
+    with SspSystem(ssp) as system:
         step = system.step_size
     n_steps = round(stop_time / step)
     log_output_level(CosimLogLevel.ERROR)
     with tempfile.TemporaryDirectory() as folder:
-        with zipfile.ZipFile(ssp_path(controller)) as archive:
+        with zipfile.ZipFile(ssp) as archive:
             archive.extractall(folder)
         execution = CosimExecution.from_ssp_file(f"{folder}/{SCENARIO}.ssd")
         observer = CosimObserver.create_last_value()
@@ -143,21 +173,75 @@ def _measure_libcosim(controller: str, stop_time: float, breakdown: bool) -> dic
     return {"wall_s": wall, "steps": n_steps, "timers": {}, "final_ee": final}
 
 
-MEASURES = {"cosim": _measure_cosim, "inprocess": _measure_inprocess,
-            "libcosim": _measure_libcosim}
+def compile_c_host(folder: Path) -> Path:
+    """The project's C host (C_HOST_SOURCE) compiled with gcc into `folder`."""
+    host = Path(folder) / "fmi2_host"
+    command = ["gcc", "-O2", "-std=gnu11", f"-I{fmi2_headers()}", "-o", str(host),
+               str(C_HOST_SOURCE), "-ldl"]
+    run = subprocess.run(command, capture_output=True, text=True)
+    if run.returncode != 0:
+        raise RuntimeError(f"compiling {C_HOST_SOURCE} failed: {run.stderr.strip()[-1500:]}")
+    return host
+
+
+def c_host_description(system: SspSystem, stop_time: float) -> str:
+    """The C host's description of `system` (its format: C_HOST_SOURCE): every component,
+    the parameter set's values, the connections, the end effector recorded."""
+    lines = []
+    for component in system.components.values():
+        description = component.model_description
+        lines.append(f"instance {component.name} {component.unzip_dir} "
+                     f"{description.coSimulation.modelIdentifier} {description.guid}")
+    for key, value in system.parameter_values(SCENARIO).items():
+        component, variable = system.resolve(key, "parameter")
+        text = repr(float(value)) if variable.type == "Real" else str(int(value))
+        lines.append(f"{variable.type.lower()} {component.name} {variable.value_reference} {text}")
+    for c in system.connections:
+        start = system.components[c.start_component].variables[c.start_connector]
+        end = system.components[c.end_component].variables[c.end_connector]
+        lines.append(f"connect {c.start_component} {start.value_reference} {c.end_component} "
+                     f"{end.value_reference}")
+    plant = system.components[PLANT_COMPONENT]
+    lines += [f"record {PLANT_COMPONENT} {plant.variables[name].value_reference} {name}"
+              for name in ("ee_x", "ee_y")]
+    lines += [f"step {system.step_size!r}", f"steps {round(stop_time / system.step_size)}"]
+    return "\n".join(lines) + "\n"
+
+
+def _measure_floor(ssp: Path, stop_time: float, breakdown: bool, host: str) -> dict:
+    with SspSystem(ssp) as system, tempfile.TemporaryDirectory() as folder:
+        description, results = Path(folder) / "system.txt", Path(folder) / "results.csv"
+        description.write_text(c_host_description(system, stop_time))
+        run = subprocess.run([host, str(description), str(results)], capture_output=True,
+                             text=True)
+        if run.returncode != 0:
+            raise RuntimeError(f"the C host failed: {run.stderr.strip()[-1500:]}")
+        step_us = next(float(line.split()[2]) for line in run.stdout.splitlines()
+                       if line.startswith("timing step "))
+        steps = round(stop_time / system.step_size)
+        last = results.read_text().strip().splitlines()[-1].split(",")
+    return {"wall_s": step_us * steps * 1e-6, "steps": steps, "timers": {},
+            "final_ee": [float(v) for v in last[1:3]]}
+
+
+MEASURES = {"master": _measure_master, "inprocess": _measure_inprocess,
+            "libcosim": _measure_libcosim, "floor": _measure_floor}
 
 
 def _child_main(argv: list[str]) -> int:
-    kind, controller, stop_time, breakdown = argv[0], argv[1], float(argv[2]), argv[3] == "1"
-    figures = MEASURES[kind](controller, stop_time, breakdown)
+    kind, controller, stop_time, breakdown, host = argv[0], argv[1], float(argv[2]), \
+        argv[3] == "1", argv[4]
+    variant, measure, _ = KINDS[kind]
+    figures = MEASURES[measure](ssp_path(controller, variant), stop_time, breakdown, host)
     figures["peak_rss_mb"] = _peak_rss_mb()
     print(json.dumps(figures), flush=True)
     return 0
 
 
-def _in_child(kind: str, controller: str, stop_time: float, breakdown: bool = False) -> dict:
+def _in_child(kind: str, controller: str, stop_time: float, host: str = "",
+              breakdown: bool = False) -> dict:
     command = [sys.executable, str(Path(__file__).resolve()), CHILD_FLAG, kind, controller,
-               repr(stop_time), "1" if breakdown else "0"]
+               repr(stop_time), "1" if breakdown else "0", host]
     run = subprocess.run(command, capture_output=True, text=True, cwd=PROJECT_ROOT)
     lines = [line for line in run.stdout.splitlines() if line.startswith("{")]
     if run.returncode != 0 or not lines:
@@ -166,16 +250,28 @@ def _in_child(kind: str, controller: str, stop_time: float, breakdown: bool = Fa
     return json.loads(lines[-1])
 
 
-def _time_run_py() -> dict:
-    with tempfile.TemporaryDirectory() as folder:
-        started = time.perf_counter()
-        run = subprocess.run([sys.executable, str(PROJECT_ROOT / "orchestration" / "run.py"),
-                              "-q", "-o", str(Path(folder) / "out")],
-                             capture_output=True, text=True, cwd=PROJECT_ROOT)
-        wall = time.perf_counter() - started
+def _time_command(*args: str) -> float:
+    """Wall time of `python orchestration/run.py ARGS` as a whole process."""
+    started = time.perf_counter()
+    run = subprocess.run([sys.executable, str(PROJECT_ROOT / "orchestration" / "run.py"),
+                          *args], capture_output=True, text=True, cwd=PROJECT_ROOT)
+    wall = time.perf_counter() - started
     if run.returncode != 0:
-        raise RuntimeError(f"run.py failed (exit {run.returncode}): {run.stderr[-1500:]}")
-    return {"wall_s": wall}
+        raise RuntimeError(f"run.py {' '.join(args)} failed (exit {run.returncode}): "
+                           f"{run.stderr[-1500:]}")
+    return wall
+
+
+def _time_run_py(variant: str) -> float:
+    with tempfile.TemporaryDirectory() as folder:
+        return _time_command("-q", "-o", str(Path(folder) / "out"), "--variant", variant)
+
+
+def _time_sweep(variant: str, stop_time: float, seeds: int) -> float:
+    with tempfile.TemporaryDirectory() as folder:
+        return _time_command("sweep", *SWEEP_PRESET, "--variant", variant, "--stop-time",
+                             repr(stop_time), "--seeds", str(seeds), "-q", "-o",
+                             str(Path(folder) / "study"))
 
 
 # -- statistics and printing ------------------------------------------------------------------
@@ -212,24 +308,25 @@ def _print_report(report: dict) -> None:
     print(f"\nbenchmark: {stop:g} s of the '{SCENARIO}' scenario, "
           f"{report['settings']['repeat']} repetitions, {report['machine']['cpus']} CPUs, "
           f"{report['machine']['python']}")
-    print(f"{'controller':<10} {'kind':<10} {'median s':>9} {'min..max s':>15} "
-          f"{'x real time':>11} {'peak MB':>8}")
+    print(f"{'controller':<10} {'kind':<17} {'median s':>9} {'min..max s':>15} "
+          f"{'x real time':>11} {'peak MB':>8} {'final ee vs native':>19}")
     for controller, kinds in report["runs"].items():
+        apart = report["agreement"].get(controller, {})
         for kind, figures in kinds.items():
             wall = figures["wall_s"]
-            print(f"{controller:<10} {kind:<10} {wall['median']:9.2f} "
-                  f"{wall['min']:7.2f}..{wall['max']:<7.2f} {stop / wall['median']:11.1f} "
-                  f"{figures['peak_rss_mb']:8.0f}")
-    print("\nratios of medians (paired: median of each repetition's cosim / inprocess; best: "
-          "of the fastest repetitions):")
+            away = f"{apart[kind]:.1e} m" if kind in apart else ""
+            print(f"{controller:<10} {kind:<17} {wall['median']:9.3f} "
+                  f"{wall['min']:7.3f}..{wall['max']:<7.3f} {stop / wall['median']:11.1f} "
+                  f"{figures['peak_rss_mb']:8.0f} {away:>19}")
+    print("\nratios (of the medians; paired: median of the per-repetition ratios; best: of the "
+          "fastest repetitions):")
     for controller, ratios in report["ratios"].items():
-        text = ", ".join(f"{name} {value:.2f}" for name, value in ratios.items())
-        print(f"  {controller:<10} {text}")
-    for controller, info in report.get("agreement", {}).items():
-        print(f"  {controller:<10} final end-effector, cosim vs inprocess: "
-              f"{info['max_abs_difference_m']:.1e} m apart")
+        for name, values in ratios.items():
+            print(f"  {controller:<10} {name:<34} {values['median']:7.2f}  paired "
+                  f"{values['paired']:7.2f}  best {values['best']:7.2f}")
     for controller, rows in report.get("breakdown", {}).items():
-        print(f"\nper communication step, {controller} (µs; one instrumented repetition):")
+        print(f"\nper communication step, {controller}, pythonfmu FMUs (µs; one instrumented "
+              "repetition):")
         for item, cosim_us, inprocess_us in rows:
             co = f"{cosim_us:9.1f}" if cosim_us is not None else " " * 9
             ip = f"{inprocess_us:9.1f}" if inprocess_us is not None else " " * 9
@@ -237,10 +334,21 @@ def _print_report(report: dict) -> None:
         total = next(r[1] for r in rows if r[0] == "total")
         fmi = rows[-1][1]
         print(f"  FMI and data exchange: {100 * fmi / total:.0f} % of the co-simulation")
-    if "run_py" in report:
-        wall = report["run_py"]["wall_s"]
-        print(f"\nrun.py (all four controllers, figures, report): median {wall['median']:.1f} s "
-              f"({wall['min']:.1f}..{wall['max']:.1f})")
+    for key, title in (("run_py", "run.py (all four controllers, figures, report)"),
+                       ("sweep", "sweep --preset kc, four controllers, "
+                                 f"{report['settings'].get('sweep_seeds', 3)} seeds "
+                                 f"({report['settings'].get('sweep_stop_time', stop):g} s "
+                                 "runs, all cores)")):
+        if key not in report:
+            continue
+        walls = {v: report[key][v]["wall_s"] for v in VARIANTS}
+        print(f"\n{title}, whole process:")
+        for variant, wall in walls.items():
+            print(f"  --variant {variant:<7} median {wall['median']:7.1f} s "
+                  f"({wall['min']:.1f}..{wall['max']:.1f})")
+        ratio = report[key]["python/native"]
+        print(f"  python/native: {ratio['median']:.2f} (paired {ratio['paired']:.2f}, best "
+              f"{ratio['best']:.2f})")
 
 
 def _print_comparison(report: dict, earlier: dict) -> None:
@@ -250,11 +358,25 @@ def _print_comparison(report: dict, earlier: dict) -> None:
             before = earlier.get("runs", {}).get(controller, {}).get(kind)
             if before:
                 old, new = before["wall_s"]["median"], figures["wall_s"]["median"]
-                print(f"  {controller:<10} {kind:<10} {old:8.2f} -> {new:8.2f}  "
+                print(f"  {controller:<10} {kind:<17} {old:8.3f} -> {new:8.3f}  "
                       f"({old / new:.2f}x faster)")
-    if "run_py" in report and "run_py" in earlier:
-        old, new = earlier["run_py"]["wall_s"]["median"], report["run_py"]["wall_s"]["median"]
-        print(f"  run.py                {old:8.2f} -> {new:8.2f}  ({old / new:.2f}x faster)")
+    for key in ("run_py", "sweep"):
+        for variant in VARIANTS:
+            before = earlier.get(key, {}).get(variant)
+            now = report.get(key, {}).get(variant)
+            if before and now:
+                old, new = before["wall_s"]["median"], now["wall_s"]["median"]
+                print(f"  {key:<10} {variant:<17} {old:8.2f} -> {new:8.2f}  "
+                      f"({old / new:.2f}x faster)")
+
+
+def ratio(numerator: list[float], denominator: list[float]) -> dict:
+    """Ratios of two interleaved series of wall times: of the medians, paired (median of
+    each repetition's ratio: a drift of the machine's speed between repetitions cancels) and
+    best (of the minima: a slowed machine cannot make a run faster)."""
+    return {"median": statistics.median(numerator) / statistics.median(denominator),
+            "paired": statistics.median(a / b for a, b in zip(numerator, denominator)),
+            "best": min(numerator) / min(denominator)}
 
 
 # -- the command ------------------------------------------------------------------------------
@@ -278,72 +400,87 @@ def _positive_float(text: str) -> float:
     return value
 
 
+SKIPPABLE = ("libcosim", "floor", "inprocess", "run-py", "sweep", "breakdown")
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bench.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("-c", "--controller", action="append", choices=tuple(CONTROLLERS),
                         help="controller to measure (repeatable; default: all four)")
     parser.add_argument("--repeat", type=_positive_int, default=3,
-                        help="repetitions of each measurement (default 3)")
+                        help="repetitions of each measurement (default 3; the sweep: once "
+                             "per variant)")
     parser.add_argument("--stop-time", type=_positive_float, default=180.0,
                         help="simulated seconds (default 180, the paper's scenario)")
-    parser.add_argument("--skip", action="append", default=[],
-                        choices=("libcosim", "run-py", "breakdown"), help="leave a part out")
+    parser.add_argument("--sweep-stop-time", type=_positive_float, default=180.0,
+                        help="simulated seconds of each run of the sweep (default 180)")
+    parser.add_argument("--sweep-seeds", type=_positive_int, default=PRESETS["kc"].seeds,
+                        help="noise seeds of the sweep (default "
+                             f"{PRESETS['kc'].seeds}, the preset's)")
+    parser.add_argument("--skip", action="append", default=[], choices=SKIPPABLE,
+                        help="leave a part out")
     parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help="write the figures "
                         f"here (default {DEFAULT_JSON.relative_to(PROJECT_ROOT)})")
     parser.add_argument("--compare", type=Path, help="an earlier --json file to compare with")
     return parser
 
 
+def _say(text: str) -> None:
+    print(f"[bench] {text}", file=sys.stderr, flush=True)
+
+
+def _before_after(report: dict, key: str, repeat: int, measure) -> None:
+    """Each variant `repeat` times, interleaved; their figures and ratio into report[key]."""
+    samples = {variant: [] for variant in VARIANTS}
+    for repetition in range(repeat):
+        for variant in VARIANTS:
+            _say(f"{key} --variant {variant} {repetition + 1}/{repeat}")
+            samples[variant].append(measure(variant))
+    report[key] = {variant: {"wall_s": summarize(walls)} for variant, walls in samples.items()}
+    report[key]["python/native"] = ratio(samples["python"], samples["native"])
+
+
 def run_benchmark(args) -> dict:
     build_all(quiet=True)
     controllers = args.controller or list(CONTROLLERS)
-    kinds = [k for k in KINDS if not (k == "libcosim" and "libcosim" in args.skip)]
+    kinds = [k for k, (_, _, skip) in KINDS.items() if skip not in args.skip]
     report = {"format_version": FORMAT_VERSION, "date": time.strftime("%Y-%m-%d %H:%M:%S"),
               "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
                           "platform": platform.platform()},
               "settings": {"stop_time": args.stop_time, "repeat": args.repeat,
-                           "scenario": SCENARIO},
+                           "scenario": SCENARIO, "sweep_stop_time": args.sweep_stop_time,
+                           "sweep_seeds": args.sweep_seeds},
               "runs": {}, "ratios": {}, "agreement": {}, "breakdown": {}}
-    for controller in controllers:
-        samples = {kind: [] for kind in kinds}
-        for repetition in range(args.repeat):
-            for kind in kinds:  # interleaved, so that drifting machine load hits all alike
-                print(f"[bench] {controller} {kind} {repetition + 1}/{args.repeat}",
-                      file=sys.stderr, flush=True)
-                samples[kind].append(_in_child(kind, controller, args.stop_time))
-        report["runs"][controller] = {
-            kind: {"wall_s": summarize([s["wall_s"] for s in runs]),
-                   "peak_rss_mb": max(s["peak_rss_mb"] for s in runs)}
-            for kind, runs in samples.items()}
-        median = {kind: report["runs"][controller][kind]["wall_s"]["median"] for kind in kinds}
-        # Paired: each repetition's cosim over the inprocess run next to it, so that a drift
-        # of the machine's speed between repetitions cancels.
-        paired = [c["wall_s"] / i["wall_s"] for c, i in zip(samples["cosim"],
-                                                            samples["inprocess"])]
-        # Best: of the fastest repetitions, which a slowed machine cannot make faster (the
-        # estimate of timeit); the medians and the paired ratio include the slowdowns.
-        best = {kind: report["runs"][controller][kind]["wall_s"]["min"] for kind in kinds}
-        ratios = {"cosim/inprocess": median["cosim"] / median["inprocess"],
-                  "cosim/inprocess paired": statistics.median(paired),
-                  "cosim/inprocess best": best["cosim"] / best["inprocess"],
-                  "cosim x real time": args.stop_time / median["cosim"]}
-        if "libcosim" in median:
-            ratios["libcosim/cosim"] = median["libcosim"] / median["cosim"]
-        report["ratios"][controller] = ratios
-        report["agreement"][controller] = {"max_abs_difference_m": max(
-            abs(a - b) for a, b in zip(samples["cosim"][0]["final_ee"],
-                                       samples["inprocess"][0]["final_ee"]))}
-        if "breakdown" not in args.skip:
-            print(f"[bench] {controller} breakdown", file=sys.stderr, flush=True)
-            report["breakdown"][controller] = _breakdown_rows(
-                _in_child("cosim", controller, args.stop_time, breakdown=True),
-                _in_child("inprocess", controller, args.stop_time, breakdown=True))
+    with tempfile.TemporaryDirectory() as folder:
+        host = str(compile_c_host(Path(folder))) if "native-floor" in kinds else ""
+        for controller in controllers:
+            samples = {kind: [] for kind in kinds}
+            for repetition in range(args.repeat):
+                for kind in kinds:  # interleaved: drifting machine load hits all alike
+                    _say(f"{controller} {kind} {repetition + 1}/{args.repeat}")
+                    samples[kind].append(_in_child(kind, controller, args.stop_time, host))
+            walls = {kind: [s["wall_s"] for s in runs] for kind, runs in samples.items()}
+            report["runs"][controller] = {
+                kind: {"wall_s": summarize(walls[kind]),
+                       "peak_rss_mb": max(s["peak_rss_mb"] for s in runs)}
+                for kind, runs in samples.items()}
+            report["ratios"][controller] = {
+                f"{a} / {b}": ratio(walls[a], walls[b]) for a, b in RATIOS
+                if a in walls and b in walls}
+            reference = samples[REFERENCE_KIND][0]["final_ee"]
+            report["agreement"][controller] = {
+                kind: max(abs(a - b) for a, b in zip(runs[0]["final_ee"], reference))
+                for kind, runs in samples.items()}
+            if "breakdown" not in args.skip and "python-inprocess" in kinds:
+                _say(f"{controller} breakdown")
+                report["breakdown"][controller] = _breakdown_rows(
+                    _in_child("python", controller, args.stop_time, breakdown=True),
+                    _in_child("python-inprocess", controller, args.stop_time, breakdown=True))
     if "run-py" not in args.skip:
-        runs = []
-        for repetition in range(args.repeat):
-            print(f"[bench] run.py {repetition + 1}/{args.repeat}", file=sys.stderr, flush=True)
-            runs.append(_time_run_py()["wall_s"])
-        report["run_py"] = {"wall_s": summarize(runs)}
+        _before_after(report, "run_py", args.repeat, _time_run_py)
+    if "sweep" not in args.skip:
+        _before_after(report, "sweep", 1,
+                      lambda v: _time_sweep(v, args.sweep_stop_time, args.sweep_seeds))
     return report
 
 

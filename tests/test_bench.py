@@ -20,39 +20,63 @@ def run_bench(*args):
 def short_benchmark(tmp_path_factory):
     path = tmp_path_factory.mktemp("bench") / "bench.json"
     result = run_bench("-c", "pid", "--stop-time", "0.3", "--repeat", "2", "--skip", "run-py",
-                       "--json", path)
+                       "--skip", "sweep", "--json", path)
     assert result.returncode == 0, result.stderr[-3000:]
     return path, result.stdout
+
+
+KINDS = {"python", "python-inprocess", "native", "native-libcosim", "native-floor"}
+RATIOS = {"python / native", "python / python-inprocess", "native-libcosim / native",
+          "native / native-floor"}
 
 
 def test_benchmark_measures_every_kind_and_writes_json(short_benchmark):
     path, stdout = short_benchmark
     report = json.loads(path.read_text())
     runs = report["runs"]["pid"]
-    assert set(runs) == {"cosim", "inprocess", "libcosim"}
+    assert set(runs) == KINDS
     for figures in runs.values():
         assert len(figures["wall_s"]["samples"]) == 2 and figures["wall_s"]["min"] > 0
         assert figures["peak_rss_mb"] > 10
-    assert set(report["ratios"]["pid"]) == {"cosim/inprocess", "cosim/inprocess paired",
-                                           "cosim/inprocess best", "cosim x real time",
-                                           "libcosim/cosim"}
-    assert report["ratios"]["pid"]["cosim/inprocess best"] == pytest.approx(
-        runs["cosim"]["wall_s"]["min"] / runs["inprocess"]["wall_s"]["min"])
-    paired = [c / i for c, i in zip(runs["cosim"]["wall_s"]["samples"],
-                                    runs["inprocess"]["wall_s"]["samples"])]
-    assert report["ratios"]["pid"]["cosim/inprocess paired"] == pytest.approx(
-        sum(paired) / 2)  # the median of two
-    # The in-process floor is the co-simulation's computation without FMI: bit for bit.
-    assert report["agreement"]["pid"]["max_abs_difference_m"] == 0.0
+    ratios = report["ratios"]["pid"]
+    assert set(ratios) == RATIOS
+    samples = {kind: runs[kind]["wall_s"]["samples"] for kind in KINDS}
+    assert ratios["python / native"]["best"] == pytest.approx(
+        min(samples["python"]) / min(samples["native"]))
+    paired = [a / b for a, b in zip(samples["native"], samples["native-floor"])]
+    assert ratios["native / native-floor"]["paired"] == pytest.approx(sum(paired) / 2)
+    # Every kind computes the same closed loop: the FMUs of both forms, the Python model
+    # library and the C host bit for bit; libcosim to round-off (its own exchange order).
+    agreement = report["agreement"]["pid"]
+    assert {k: v for k, v in agreement.items() if k != "native-libcosim"} == \
+        dict.fromkeys(KINDS - {"native-libcosim"}, 0.0)
+    assert agreement["native-libcosim"] < 1e-9
     items = [row[0] for row in report["breakdown"]["pid"]]
     assert "plant integration (model)" in items and "FMI doStep plant" in items
     assert "per communication step, pid" in stdout and "FMI and data exchange:" in stdout
+    assert "native / native-floor" in stdout
+
+
+def test_run_py_and_the_sweep_are_timed_in_both_variants(tmp_path):
+    path = tmp_path / "bench.json"
+    result = run_bench("-c", "pid", "--stop-time", "0.1", "--repeat", "1", "--skip",
+                       "libcosim", "--skip", "floor", "--skip", "inprocess", "--skip",
+                       "breakdown", "--sweep-stop-time", "0.9", "--sweep-seeds", "1", "--json",
+                       path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    report = json.loads(path.read_text())
+    for key in ("run_py", "sweep"):
+        assert report[key]["python"]["wall_s"]["min"] > 0
+        assert report[key]["native"]["wall_s"]["min"] > 0
+        assert report[key]["python/native"]["median"] == pytest.approx(
+            report[key]["python"]["wall_s"]["median"] / report[key]["native"]["wall_s"]["median"])
+    assert "sweep --preset kc, four controllers, 1 seeds (0.9 s runs" in result.stdout
 
 
 def test_a_later_run_compares_with_an_earlier_one(short_benchmark, tmp_path):
     earlier, _ = short_benchmark
     result = run_bench("-c", "pid", "--stop-time", "0.1", "--repeat", "1", "--skip", "run-py",
-                       "--skip", "libcosim", "--skip", "breakdown", "--json",
+                       "--skip", "sweep", "--skip", "libcosim", "--skip", "breakdown", "--json",
                        tmp_path / "later.json", "--compare", earlier)
     assert result.returncode == 0, result.stderr[-3000:]
     assert "compared with" in result.stdout and "x faster" in result.stdout
