@@ -367,7 +367,7 @@ add(case("step-stop-just", "no step beyond the declared stop time", M10, EXIT,
 for label, parameters in (("disturbance", (("dist_tau1", 1e6),)),
                           ("h_max", (("h_max", 1e-9),)),
                           ("turn", (("max_turn_per_substep", 1e-12), ("r0", 1.0))),
-                          ("rate", (("r0", 1e300),))):
+                          ("rate", (("r0", 1e100),))):
     add(case(f"step-work-{label}", "bounded work per step (max_substeps_per_step)", M,
              set_real([V(n) for n, _ in parameters], [v for _, v in parameters]), EXIT,
              error("doStep", 0.0, 0.01, fragment="needs more than", within=2.0),
