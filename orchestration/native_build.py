@@ -235,11 +235,12 @@ def model_description(model_name: str, guid: str, source_files: list[str]) -> by
         SubElement(node, spec.type, typed)
     structure = SubElement(root, "ModelStructure")
     outputs = [str(i) for i, v in enumerate(variables, start=1) if v.causality == "output"]
-    for section in ("Outputs", "InitialUnknowns"):
+    # No direct feedthrough in Outputs: an output changes only in fmi2DoStep.
+    for section, dependencies in (("Outputs", {"dependencies": ""}), ("InitialUnknowns", {})):
         if outputs:
             element = SubElement(structure, section)
             for index in outputs:
-                SubElement(element, "Unknown", index=index)
+                SubElement(element, "Unknown", index=index, **dependencies)
     indent(root, "\t")
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") \
         + b"\n"

@@ -130,6 +130,12 @@ def _constant(name: str, value, source: str) -> str:
     return f"#define {name} {int(value)} {_comment(source)}"
 
 
+def _string(name: str, text: str, source: str) -> str:
+    if not text.isascii() or '"' in text or "\\" in text:
+        raise ValueError(f"{source}: only plain ASCII text becomes a C string here: {text!r}")
+    return f'#define {name} "{text}" {_comment(source)}'
+
+
 def _uint64(name: str, value: int, source: str) -> str:
     return f"#define {name} UINT64_C({value:#018x}) {_comment(source)}"
 
@@ -150,6 +156,12 @@ def header_text() -> str:
         lines += [f"#define {upper}_FIELD_COUNT {len(fields(cls))}",
                   f"extern const {cls.__name__} {upper}_DEFAULTS;",
                   f"extern const AuvmsField {upper}_FIELDS[{upper}_FIELD_COUNT];", ""]
+    lines += ["/* auvmslib.parameters: the words of a refusal */"]
+    lines += [_string(f"REQUIREMENT_TEXT_{requirement.upper()}", text,
+                      f"parameters.REQUIREMENT_TEXT[{requirement.upper()}]")
+              for requirement, text in parameters.REQUIREMENT_TEXT.items()]
+    lines += [_string("PASSIVE_SIGNS", parameters.PASSIVE_SIGNS, "parameters.PASSIVE_SIGNS"),
+              _string("NO_YAW_LEVER", parameters.NO_YAW_LEVER, "parameters.NO_YAW_LEVER"), ""]
     lines += ["/* auvmslib.dynamics */",
               _constant("N_DOF", dynamics.N_DOF, "dynamics.N_DOF"),
               _constant("N_THRUSTERS", dynamics.N_THRUSTERS, "dynamics.N_THRUSTERS"),

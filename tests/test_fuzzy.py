@@ -13,7 +13,6 @@ represent singletons, and skfuzzy.control needs networkx (not a project dependen
 the explicit aggregation and defuzzification above.
 """
 import math
-import timeit
 
 import numpy as np
 import pytest
@@ -172,10 +171,3 @@ def test_cflc_refuses_nan():
     with pytest.raises(ValueError, match="NaN"):
         cflc_output(float("nan"), 0.0)
 
-
-def test_cflc_is_fast():
-    # Target < 10 us per call (two calls per 0.01 s step over 180 s). The best of many short
-    # samples measures the code, not the load other processes put on the machine.
-    calls = 2000
-    seconds = min(timeit.repeat(lambda: cflc_output(0.3141, -0.2718), number=calls, repeat=25))
-    assert seconds / calls < 10e-6

@@ -639,6 +639,9 @@ class AuvmsSlave(Fmi2Slave):
             if node.get("causality") == "output":
                 outputs.append(index)
         structure = root.find("ModelStructure")
+        # No direct feedthrough: an output changes only in fmi2DoStep (docs/fmi-behaviour.md).
+        for unknown in structure.iterfind("Outputs/Unknown"):
+            unknown.set("dependencies", "")
         if outputs:
             initial = SubElement(structure, "InitialUnknowns")
             for index in outputs:

@@ -36,6 +36,9 @@ PLANT_ONLY_PARAMETERS = ("T_thruster", "T_motor", "T_sensor", "sensor_period", "
                          "max_turn_per_substep", "max_substeps_per_step")
 NOMINAL_MODEL_PARAMETERS = tuple(f.name for f in fields(PlantParameters)
                                  if f.name not in PLANT_ONLY_PARAMETERS)
+# Plant parameters that a controller takes as its own command limits: it clips its thrust
+# and torque commands at them (the plant saturates at its own values).
+COMMAND_LIMIT_PARAMETERS = ("thrust_max", "torque_max")
 
 
 @dataclass(frozen=True)
@@ -114,13 +117,11 @@ def thruster_pseudo_inverse(params: PlantParameters) -> tuple:
     """pinv(B) of dynamics.thruster_matrix in closed form, one row per thruster T1..T4.
 
     The rows of B are orthogonal for this layout, so B B^T = diag(2, 2, 2 (ty^2 + tx^2)) and
-    pinv(B) = B^T (B B^T)^-1; without a lever (tx = ty = 0) the yaw column is 0. Unlike an
-    SVD (np.linalg.pinv, which also leaves 1e-16 where the zeros belong) the closed form is
-    the same bit for bit in the native model code."""
+    pinv(B) = B^T (B B^T)^-1 (validate_parameters refuses tx = ty = 0). Unlike an SVD
+    (np.linalg.pinv, which also leaves 1e-16 where the zeros belong) the closed form is the
+    same bit for bit in the native model code."""
     ty, tx = params.thruster_y, params.thruster_x
     yaw = 2.0 * (ty * ty + tx * tx)
-    if yaw == 0.0:
-        return (0.5, 0.0, 0.0), (0.5, 0.0, 0.0), (0.0, 0.5, 0.0), (0.0, 0.5, 0.0)
     return (0.5, 0.0, -ty / yaw), (0.5, 0.0, ty / yaw), (0.0, 0.5, tx / yaw), (0.0, 0.5, -tx / yaw)
 
 

@@ -31,7 +31,8 @@ class RsiflcSettings:
     Gamma: float = param_field(2.0, "kg/s", "disturbance-estimator gain (Gamma I2)", POSITIVE)
     chi: float = param_field(1.0, "1", "slope of the SIFLC switching line on normalized inputs",
                              POSITIVE)
-    k1: float = param_field(1.0, "1", "SIFLC input normalization scale (s -> ds)", POSITIVE)
+    k1: float = param_field(1.0, "s/m", "SIFLC input normalization scale (s in m/s -> ds)",
+                            POSITIVE)
     k2: float = param_field(1.0, "1", "SIFLC output scale", POSITIVE)
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from functools import cache
 
-from .control import NOMINAL_MODEL_PARAMETERS, TaskControlSettings
+from .control import COMMAND_LIMIT_PARAMETERS, NOMINAL_MODEL_PARAMETERS, TaskControlSettings
 from .controllers import CflcLaw, PidLaw, RsiflcLaw, SmcLaw
 from .parameters import FINITE, NONNEGATIVE, POSITIVE, PlantParameters
 from .plant import PlantSettings
@@ -210,9 +210,10 @@ def parameter_variable(name: str, start, unit: str = "", description: str = "",
                         requirement, minimum, maximum)
 
 
-def _field_parameters(field_list, description_prefix: str = "") -> tuple[VariableSpec, ...]:
+def _field_parameters(field_list, prefix=lambda name: "") -> tuple[VariableSpec, ...]:
+    """Parameters from param_field fields; `prefix(name)` begins each description."""
     return tuple(parameter_variable(f.name, f.default, f.metadata["unit"],
-                                    description_prefix + f.metadata["description"],
+                                    prefix(f.name) + f.metadata["description"],
                                     f.metadata["requirement"], f.metadata.get("limits"))
                  for f in field_list)
 
@@ -228,10 +229,11 @@ def trajectory_parameters() -> tuple[VariableSpec, ...]:
 
 def controller_parameters(law: type) -> tuple[VariableSpec, ...]:
     """A controller FMU's parameters: its law's gains (law.Settings), the settings every
-    controller shares, and the plant parameters of its nominal model."""
+    controller shares, and the plant parameters of its nominal model and command limits."""
     nominal = [f for f in fields(PlantParameters) if f.name in NOMINAL_MODEL_PARAMETERS]
     return (_field_parameters(fields(law.Settings)) + _field_parameters(fields(TaskControlSettings))
-            + _field_parameters(nominal, "nominal model: "))
+            + _field_parameters(nominal, lambda name: "command limit: "
+                                if name in COMMAND_LIMIT_PARAMETERS else "nominal model: "))
 
 
 @cache

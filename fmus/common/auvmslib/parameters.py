@@ -24,6 +24,8 @@ NONNEGATIVE = "nonnegative"
 FINITE = "finite"
 REQUIREMENT_TEXT = {POSITIVE: "a finite number > 0", NONNEGATIVE: "a finite number >= 0",
                     FINITE: "a finite number"}
+PASSIVE_SIGNS = "<= 0 (SNAME sign convention: added mass and damping are negative)"
+NO_YAW_LEVER = "> 0 when thruster_x = 0 (without a lever the thrusters cannot turn the vehicle)"
 
 
 def param_field(default: float, unit: str, description: str, requirement: str = FINITE,
@@ -140,10 +142,12 @@ def validate_fields(settings):
 
 def validate_parameters(params: PlantParameters) -> PlantParameters:
     """Check every parameter against its requirement; the hydrodynamic derivatives must also
-    have the signs of a passive vehicle (added mass and damping coefficients <= 0)."""
+    have the signs of a passive vehicle (added mass and damping coefficients <= 0), and the
+    thrusters a lever for yaw (thruster_x or thruster_y > 0: else B has rank 2)."""
     validate_fields(params)
     for name in ("X_udot", "Y_vdot", "N_rdot", "X_u", "Y_v", "N_r", "X_uu", "Y_vv", "N_rr"):
         if getattr(params, name) > 0:
-            raise ParameterError(name, getattr(params, name),
-                                 "<= 0 (SNAME sign convention: added mass and damping are negative)")
+            raise ParameterError(name, getattr(params, name), PASSIVE_SIGNS)
+    if params.thruster_x == 0 and params.thruster_y == 0:
+        raise ParameterError("thruster_y", params.thruster_y, NO_YAW_LEVER)
     return params

@@ -36,6 +36,7 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
     "s": {"s": 1},
     "1/s": {"s": -1},
     "1/s2": {"s": -2},
+    "s/m": {"s": 1, "m": -1},
     "kg": {"kg": 1},
     "kg/s": {"kg": 1, "s": -1},
     "kg/m": {"kg": 1, "m": -1},

@@ -4,16 +4,8 @@
 #include <stdlib.h>
 
 #include "fmu_values.h"
+#include "parameters.h"
 #include "pymath.h"
-
-static const char *requirement_text(AuvmsRequirement requirement)
-{
-    switch (requirement) {  /* parameters.REQUIREMENT_TEXT */
-    case AUVMS_POSITIVE: return "a finite number > 0";
-    case AUVMS_NONNEGATIVE: return "a finite number >= 0";
-    default: return "a finite number";
-    }
-}
 
 const char *fmu_value_problem(const FmuVariable *v, double value, char text[FMU_TEXT_SIZE])
 {

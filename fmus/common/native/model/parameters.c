@@ -45,13 +45,12 @@ PlantParameters scaled_parameters(const PlantParameters *p, double factor)
     return s;
 }
 
-/* parameters.REQUIREMENT_TEXT */
-static const char *requirement_text(AuvmsRequirement requirement)
+const char *requirement_text(AuvmsRequirement requirement)
 {
     switch (requirement) {
-    case AUVMS_POSITIVE: return "a finite number > 0";
-    case AUVMS_NONNEGATIVE: return "a finite number >= 0";
-    default: return "a finite number";
+    case AUVMS_POSITIVE: return REQUIREMENT_TEXT_POSITIVE;
+    case AUVMS_NONNEGATIVE: return REQUIREMENT_TEXT_NONNEGATIVE;
+    default: return REQUIREMENT_TEXT_FINITE;
     }
 }
 
@@ -103,11 +102,13 @@ int validate_parameters(const PlantParameters *p, char message[AUVMS_MESSAGE_SIZ
     }
     for (i = 0; i < sizeof derivatives / sizeof derivatives[0]; i++) {
         if (derivatives[i].value > 0) {
-            parameter_error(derivatives[i].name, derivatives[i].value,
-                            "<= 0 (SNAME sign convention: added mass and damping are negative)",
-                            message);
+            parameter_error(derivatives[i].name, derivatives[i].value, PASSIVE_SIGNS, message);
             return 0;
         }
+    }
+    if (p->thruster_x == 0 && p->thruster_y == 0) {
+        parameter_error("thruster_y", p->thruster_y, NO_YAW_LEVER, message);
+        return 0;
     }
     return 1;
 }

@@ -21,6 +21,9 @@ void link_added_inertias(const PlantParameters *p, double inertias[2]);
    times factor. */
 PlantParameters scaled_parameters(const PlantParameters *p, double factor);
 
+/* requirement_text: the words of parameters.REQUIREMENT_TEXT for a requirement. */
+const char *requirement_text(AuvmsRequirement requirement);
+
 /* check_value: 1 if value meets the requirement; else 0 and the ParameterError's message
    ("parameter NAME = VALUE is invalid: it must be ...") in message. */
 int check_value(const char *name, double value, AuvmsRequirement requirement,

@@ -28,11 +28,11 @@ void thruster_pseudo_inverse(const PlantParameters *p, double pinv[N_THRUSTERS][
 {
     const double ty = p->thruster_y, tx = p->thruster_x;
     const double yaw = 2.0 * (ty * ty + tx * tx);
-    const int lever = yaw != 0.0;
-    pinv[0][0] = 0.5; pinv[0][1] = 0.0; pinv[0][2] = lever ? -ty / yaw : 0.0;
-    pinv[1][0] = 0.5; pinv[1][1] = 0.0; pinv[1][2] = lever ? ty / yaw : 0.0;
-    pinv[2][0] = 0.0; pinv[2][1] = 0.5; pinv[2][2] = lever ? tx / yaw : 0.0;
-    pinv[3][0] = 0.0; pinv[3][1] = 0.5; pinv[3][2] = lever ? -tx / yaw : 0.0;
+    /* validate_parameters refuses tx = ty = 0 */
+    pinv[0][0] = 0.5; pinv[0][1] = 0.0; pinv[0][2] = -ty / yaw;
+    pinv[1][0] = 0.5; pinv[1][1] = 0.0; pinv[1][2] = ty / yaw;
+    pinv[2][0] = 0.0; pinv[2][1] = 0.5; pinv[2][2] = tx / yaw;
+    pinv[3][0] = 0.0; pinv[3][1] = 0.5; pinv[3][2] = -tx / yaw;
 }
 
 int task_space_init(TaskSpaceController *c, const PlantParameters *params,
