@@ -364,7 +364,7 @@ def test_work_per_step_is_bounded_alike(native):
 
 @pytest.mark.parametrize("change", [dict(m_v=-1.0), dict(l1=0.0), dict(rho=math.nan),
                                     dict(T_sensor=-0.01), dict(X_u=2.5), dict(h_max=math.inf),
-                                    dict(N_rr=1e-5)])
+                                    dict(N_rr=1e-5), dict(thruster_x=0.0, thruster_y=0.0)])
 def test_refused_parameters_give_the_python_message(native, change):
     params = replace(PARAMS, **change)
     with pytest.raises(ParameterError) as python_error:
@@ -372,6 +372,16 @@ def test_refused_parameters_give_the_python_message(native, change):
     with pytest.raises(ValueError) as c_error:
         native.plant(params, PlantSettings())
     assert str(c_error.value) == str(python_error.value)
+
+
+def test_a_thruster_layout_without_yaw_lever_is_refused_and_one_lever_suffices(native):
+    with pytest.raises(ParameterError, match=r"thruster_y = 0.0 is invalid: it must be > 0 when "
+                                             r"thruster_x = 0 \(without a lever"):
+        AuvmsPlantModel(replace(PARAMS, thruster_x=0.0, thruster_y=0.0))
+    for change in (dict(thruster_x=0.0), dict(thruster_y=0.0)):
+        params = replace(PARAMS, **change)
+        AuvmsPlantModel(params)
+        native.plant(params, PlantSettings())
 
 
 # -- controllers ---------------------------------------------------------------------------
