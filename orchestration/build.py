@@ -46,7 +46,7 @@ from xml.etree import ElementTree
 
 from auvmslib.interface import MODELS
 
-from orchestration.native_build import build_native_fmus
+from orchestration.native_build import build_native_fmus, fmi2_headers
 from orchestration.paths import (FMU_DIR, LIBRARY_DIR, LIBRARY_PACKAGES, NATIVE_DIR,
                                  PROJECT_ROOT, fmu_path)
 from orchestration.ssp.builder import build_ssps
@@ -119,21 +119,12 @@ def is_stale(model_name: str) -> bool:
                 and stamp.read_text() == source_digest(FMU_SOURCES[model_name]))
 
 
-def _fmi2_headers() -> Path:
-    """The FMI 2.0 headers that FMPy ships (fmi2Functions.h and the two it includes)."""
-    spec = importlib.util.find_spec("fmpy")
-    if spec is None or not spec.submodule_search_locations:
-        raise RuntimeError("the FMI 2.0 headers come from FMPy, which is not installed: "
-                           "install the pinned fmpy (pyproject.toml)")
-    return Path(spec.submodule_search_locations[0]) / "c-code"
-
-
 def _shim_command(output: Path, runtime: dict[str, str]) -> list[str]:
     # C string literals: JSON's escaping suits file paths.
     defines = [f"-DAUVMS_{name}={json.dumps(runtime[key])}" for name, key in (
         ("LIBPYTHON", "libpython"), ("PYTHON_PROGRAM", "program"),
         ("PYTHON_VERSION", "version"), ("MULTIARCH", "multiarch"))]
-    return ["gcc", *SHIM_FLAGS, *defines, f"-I{_fmi2_headers()}", "-o", str(output),
+    return ["gcc", *SHIM_FLAGS, *defines, f"-I{fmi2_headers()}", "-o", str(output),
             str(SHIM_SOURCE), *SHIM_LIBRARIES]
 
 

@@ -22,7 +22,7 @@ from auvmslib.interface import CONNECTIONS, CONTROLLER_COMPONENT, PLANT_COMPONEN
     TRAJECTORY_COMPONENT
 from auvmslib.signals import PLANT_INPUTS, names
 from fmu_helpers import RecordedFmu, extracted
-from orchestration.build import _fmi2_headers
+from orchestration.native_build import fmi2_headers
 from orchestration.paths import fmu_path
 
 HOST_SOURCE = Path(__file__).resolve().parent / "native" / "fmi2_host.c"
@@ -104,7 +104,7 @@ def compile_host(directory: Path, source: Path = HOST_SOURCE) -> Path:
     """Compile a C host of tests/native/ (by default fmi2_host.c) with gcc into `directory`."""
     host = directory / source.stem
     command = ["gcc", "-O2", "-std=gnu11", "-Wall", "-Wextra", "-Werror",
-               f"-I{_fmi2_headers()}", "-o", str(host), str(source), "-ldl"]
+               f"-I{fmi2_headers()}", "-o", str(host), str(source), "-ldl"]
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         raise RuntimeError(f"compiling {source} failed:\n{result.stderr}")

@@ -348,7 +348,7 @@ def test_external_sources_are_refused_unless_allowed(tmp_path, capsys, monkeypat
 VALUE_CASES = [
     ("plant.noise_seed=1.5", "plant.noise_seed is an Integer: 1.5 is not a whole number"),
     ("plant.noise_seed=99999999999",
-     "plant.noise_seed = 99999999999 is out of range -2147483648..2147483647"),
+     "plant.noise_seed = 99999999999 is out of range 0..2147483647"),
     ("plant.noise_seed=true", "plant.noise_seed is an Integer: true is not a number"),
     ("plant.m_v=true", "plant.m_v is a Real: true is not a number"),
     ("plant.m_v=1e400", "plant.m_v is a Real: 1e400 is not a finite number"),

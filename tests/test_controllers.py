@@ -157,7 +157,7 @@ def test_null_space_force_does_not_move_the_end_effector():
     np.testing.assert_allclose(np.array(state.M_mu) @ state.M_mu_inv, np.eye(2), atol=1e-12)
 
 
-@pytest.mark.parametrize("tx, ty", [(0.35, 0.2), (1.7, 0.01), (0.0, 0.3), (0.0, 0.0)])
+@pytest.mark.parametrize("tx, ty", [(0.35, 0.2), (1.7, 0.01), (0.0, 0.3), (0.4, 0.0)])
 def test_thruster_pseudo_inverse_is_the_svd_one_in_closed_form(tx, ty):
     """pinv(B) = B^T (B B^T)^-1 (rows of B orthogonal): the Moore-Penrose inverse numpy's SVD
     gives to rounding, and a right inverse of B wherever B has full rank."""

@@ -334,7 +334,7 @@ def test_a_single_run_stops_on_a_signal_with_one_line(tmp_path, signum, code):
     os.killpg(process.pid, signum)                    # as a terminal's Ctrl-C does
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == code, stderr
-    assert "[ssp] auvms_rsiflc: t = " in stderr           # a progress line was drawn
+    assert "[ssp] auvms_rsiflc_paper: t = " in stderr     # a progress line was drawn
     name = signal.Signals(signum).name
     assert error_lines(stderr) == [f"error: interrupted ({name}); no results were written"]
     assert wait_for_no_processes(marker) == []

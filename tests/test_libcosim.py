@@ -5,18 +5,16 @@ libcosimpy applies the parameter sets a system description binds first, so a set
 
 Stated tolerance: the end-effector and vehicle positions after 20 s agree within 1e-6 m (and
 angles within 1e-6 rad). The two engines exchange the same values at
-the same communication points, but the plant's numpy arithmetic is not reproducible to the
+the same communication points, but the plant's arithmetic is not reproducible to the
 last bit across the two hosts (1-ulp differences seen after a few steps), and a closed loop
 amplifies them slightly; positions are compared, not every last digit.
 """
-import json
-import subprocess
-import sys
 import zipfile
 
 import pytest
 
 from auvmslib.interface import DEFAULT_PARAMETER_SET, PARAMETER_SETS
+from native_systems import libcosim_plant_outputs
 from orchestration.paths import ssp_path
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
@@ -27,25 +25,6 @@ COMPARED = ("plant.ee_x", "plant.ee_y", "plant.x", "plant.y", "plant.psi", "plan
             "plant.q2")
 TOLERANCE = 1e-6
 
-LIBCOSIM_RUN = """
-import json, sys
-from fmpy import read_model_description
-from libcosimpy.CosimExecution import CosimExecution
-from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-from libcosimpy.CosimObserver import CosimObserver
-log_output_level(CosimLogLevel.ERROR)
-folder, ssd, steps = sys.argv[1], sys.argv[2], int(sys.argv[3])
-execution = CosimExecution.from_ssp_file(f"{folder}/{ssd}")
-observer = CosimObserver.create_last_value()
-execution.add_observer(observer)
-execution.step(steps)
-index = execution.slave_index_from_instance_name("plant")
-values = {}
-for v in read_model_description(f"{folder}/resources/AuvmsPlant.fmu").modelVariables:
-    if v.type == "Real" and v.causality == "output":
-        values["plant." + v.name] = observer.last_real_values(index, [v.valueReference])[0]
-print(json.dumps(values), flush=True)
-"""
 
 
 @pytest.mark.parametrize("ssd, parameter_set", [
@@ -56,12 +35,7 @@ def test_libcosim_and_our_master_agree_on_a_20_s_run(tmp_path, controller, ssd, 
     folder = tmp_path / controller
     with zipfile.ZipFile(ssp_path(controller)) as archive:
         archive.extractall(folder)
-    # libcosim in a child process: two FMU hosts in one process share pythonfmu's interpreter.
-    run = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(folder), ssd, str(STEPS)],
-                         capture_output=True, text=True, timeout=300)
-    lines = [line for line in run.stdout.splitlines() if line.startswith("{")]
-    assert lines, f"libcosim printed no values (exit {run.returncode}): {run.stderr[-2000:]}"
-    theirs = json.loads(lines[-1])
+    theirs = libcosim_plant_outputs(folder, ssd, STEPS)
     with SspSystem(folder, ssd) as system:
         assert system.parameter_set_names == [parameter_set]
         ours = simulate(system, stop_time=STOP_TIME, progress=False)[-1]

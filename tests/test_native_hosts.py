@@ -27,8 +27,8 @@ from cosim_helpers import (BARE_ENVIRONMENT, CONTROLLER_STARTS, HOST_SOURCE, PLA
                            CoSimulation, Instance, closed_loop, host_description, host_results,
                            merged, run_c_host, run_fmpy)
 from native_systems import libcosim_plant_outputs, native_archive
-from orchestration.build import _fmi2_headers
-from orchestration.native_build import MINGW_INSTALL, WINDOWS_COMPILER, native_fmu_path
+from orchestration.native_build import (MINGW_INSTALL, WINDOWS_COMPILER, fmi2_headers,
+                                        native_fmu_path)
 from orchestration.paths import BUILD_DIR
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
@@ -120,7 +120,7 @@ def wine_host(tmp_path_factory) -> Path:
         pytest.skip(f"needs wine: {WINE_INSTALL}")
     host = tmp_path_factory.mktemp("wine-host") / "fmi2_host.exe"
     subprocess.run([WINDOWS_COMPILER, "-O2", "-std=gnu11", "-Wall", "-Wextra", "-Werror",
-                    "-static-libgcc", f"-I{_fmi2_headers()}", "-o", str(host),
+                    "-static-libgcc", f"-I{fmi2_headers()}", "-o", str(host),
                     str(HOST_SOURCE)], check=True, capture_output=True)
     yield host
     subprocess.run(["wineserver", "-k"], env=_wine_environment(), capture_output=True)

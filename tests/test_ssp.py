@@ -8,6 +8,7 @@ real archives are checked too.
 """
 from __future__ import annotations
 
+import io
 import json
 import math
 import re
@@ -832,7 +833,7 @@ def outside(tmp_path, stub_fmus) -> Path:
 
 
 CONTROLLER_SOURCE = 'source="resources/StubController.fmu"'
-PLANT_SET = 'source="resources/plant.nominal.ssv"'
+PLANT_SET = 'source="resources/plant.paper.ssv"'
 
 
 @pytest.mark.parametrize("case", ["absolute", "parent", "file uri", "parameter set",
@@ -847,7 +848,7 @@ def test_a_source_outside_the_archive_is_refused_before_it_is_opened(stub_ssp, t
                "parent": (CONTROLLER_SOURCE, f'source="{ups}{str(outside).lstrip("/")}'
                                              '/StubController.fmu"'),
                "file uri": (CONTROLLER_SOURCE, f'source="file://{outside}/StubController.fmu"'),
-               "parameter set": (PLANT_SET, f'source="{outside}/plant.nominal.ssv"'),
+               "parameter set": (PLANT_SET, f'source="{outside}/plant.paper.ssv"'),
                "passwd": (PLANT_SET, 'source="/etc/passwd"'),
                "missing outside": (CONTROLLER_SOURCE, f'source="{outside}/Nothing.fmu"')}
     old, new = sources[case]
@@ -894,23 +895,23 @@ def test_only_what_the_system_references_is_extracted(stub_ssp, tmp_path, monkey
     """4.8: a large entry that nothing references is never written; one that is (inside an
     FMU) is refused by the limit before it is written; the temp folder goes with the
     system."""
-    padding = b"\0" * (8 << 20)
+    padding = b"\0" * (32 << 20)
     bomb = _archive_with(stub_ssp, tmp_path / "bomb.ssp",
                          extra=[("resources/padding.bin", padding)])
     assert bomb.stat().st_size < stub_ssp.stat().st_size + (1 << 20)
-    monkeypatch.setattr(archive, "MAX_EXTRACTED_BYTES", 4 << 20)
+    monkeypatch.setattr(archive, "MAX_EXTRACTED_BYTES", 16 << 20)
     with SspSystem(bomb) as system:
         written = sum(p.stat().st_size for p in system._temp.rglob("*") if p.is_file())
         assert not (system._root / "resources" / "padding.bin").exists()
-        assert written < 4 << 20
+        assert written < 16 << 20
         temp = system._temp
     assert not temp.exists()
     inner = _archive_with(stub_ssp, tmp_path / "inner.ssp", controller=lambda fmu: rezip(
         fmu, extra=[("resources/padding.bin", padding)]))
     with pytest.raises(SspError, match=r"component 'controller': resources/StubController.fmu: "
-                                       r"entry resources/padding.bin is 8.0 MiB uncompressed; "
+                                       r"entry resources/padding.bin is 32.0 MiB uncompressed; "
                                        r"with what is extracted already that is more than the "
-                                       r"4.0 MiB an archive may unpack"):
+                                       r"16.0 MiB an archive may unpack"):
         SspSystem(inner)
 
 

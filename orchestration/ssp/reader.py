@@ -563,7 +563,7 @@ class SspSystem:
         """'component.variable' -> value of the chosen set (libcosim's rule, module doc)."""
         if parameter_set is not None and parameter_set not in self.parameter_set_names:
             available = ", ".join(f"'{n}'" for n in self.parameter_set_names) or "none"
-            variant = ssd_for_parameter_set(self._root, parameter_set)
+            variant = ssd_for_parameter_set(self.path, parameter_set)
             hint = f"; {self.path} binds it in {variant}: SspSystem(path, '{variant}')" \
                 if variant != DEFAULT_SSD else ""
             raise SspError(f"unknown parameter set '{parameter_set}' (this system has: "
