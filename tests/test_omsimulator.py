@@ -264,6 +264,9 @@ def _assert_agrees(master_results, archive: Path, parameter_set: str, result: Pa
     for other in PARAMETER_SETS:
         if other != parameter_set:
             assert largest_difference(master_results(archive, other), theirs)["abs"] > 1e-4
+    # The figure of the README's table (pytest -s shows it).
+    print(f"\n[oms] {result.name} {archive.name} {parameter_set}: largest difference "
+          f"{worst['abs']:.2g} at {worst['where']}")
     return worst
 
 
