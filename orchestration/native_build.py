@@ -235,12 +235,14 @@ def model_description(model_name: str, guid: str, source_files: list[str]) -> by
         SubElement(node, spec.type, typed)
     structure = SubElement(root, "ModelStructure")
     outputs = [str(i) for i, v in enumerate(variables, start=1) if v.causality == "output"]
-    # No direct feedthrough in Outputs: an output changes only in fmi2DoStep.
-    for section, dependencies in (("Outputs", {"dependencies": ""}), ("InitialUnknowns", {})):
+    parameters = [str(i) for i, v in enumerate(variables, start=1) if v.causality == "parameter"]
+    # No direct feedthrough: an output changes only in fmi2DoStep, and its initial value
+    # depends on the parameters only.
+    for section, dependencies in (("Outputs", ""), ("InitialUnknowns", " ".join(parameters))):
         if outputs:
             element = SubElement(structure, section)
             for index in outputs:
-                SubElement(element, "Unknown", index=index, **dependencies)
+                SubElement(element, "Unknown", index=index, dependencies=dependencies)
     indent(root, "\t")
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") \
         + b"\n"

@@ -1,6 +1,6 @@
 """ModelStructure of every FMU, both variants: the outputs declare no direct feedthrough
-(`dependencies=""`), and the FMUs behave so: setting inputs between steps leaves every output
-as it was until the next fmi2DoStep."""
+(`dependencies=""`; their initial values depend on the parameters only), and the FMUs behave
+so: setting inputs between steps leaves every output as it was until the next fmi2DoStep."""
 from __future__ import annotations
 
 import zipfile
@@ -35,10 +35,12 @@ def test_outputs_declare_no_direct_feedthrough(variant, model):
     declared = root.findall("ModelStructure/Outputs/Unknown")
     assert [u.get("index") for u in declared] == outputs
     assert {u.get("dependencies") for u in declared} == {""}
-    # Initial values depend on the parameters: no claim there.
+    # Initial values depend on the parameters (all of them, as declared), on no input.
+    parameters = " ".join(str(i) for i, v in enumerate(variables, start=1)
+                          if v.get("causality") == "parameter")
     initial = root.findall("ModelStructure/InitialUnknowns/Unknown")
     assert [u.get("index") for u in initial] == outputs
-    assert all("dependencies" not in u.attrib for u in initial)
+    assert {u.get("dependencies") for u in initial} == {parameters}
 
 
 @pytest.mark.parametrize("variant, model", CASES)

@@ -622,7 +622,7 @@ class AuvmsSlave(Fmi2Slave):
                 node = SubElement(definitions, "Unit", name=unit)
                 SubElement(node, "BaseUnit", {k: str(v) for k, v in UNIT_DEFINITIONS[unit].items()})
             root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
-        outputs = []
+        outputs, parameters = [], []
         for index, node in enumerate(root.find("ModelVariables"), start=1):
             name = node.get("name")
             real = node.find("Real")
@@ -638,14 +638,17 @@ class AuvmsSlave(Fmi2Slave):
                         integer.set(attribute, str(limit))
             if node.get("causality") == "output":
                 outputs.append(index)
+            elif node.get("causality") == "parameter":
+                parameters.append(str(index))
         structure = root.find("ModelStructure")
-        # No direct feedthrough: an output changes only in fmi2DoStep (docs/fmi-behaviour.md).
+        # No direct feedthrough: an output changes only in fmi2DoStep, and its initial value
+        # depends on the parameters only (docs/fmi-behaviour.md).
         for unknown in structure.iterfind("Outputs/Unknown"):
             unknown.set("dependencies", "")
         if outputs:
             initial = SubElement(structure, "InitialUnknowns")
             for index in outputs:
-                SubElement(initial, "Unknown", index=str(index))
+                SubElement(initial, "Unknown", index=str(index), dependencies=" ".join(parameters))
         return root
 
 
