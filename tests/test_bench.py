@@ -57,19 +57,20 @@ def test_benchmark_measures_every_kind_and_writes_json(short_benchmark):
     assert "native / native-floor" in stdout
 
 
-def test_run_py_and_the_sweep_are_timed_in_both_variants(tmp_path):
+def test_the_sweep_is_timed_in_both_variants(tmp_path):
+    """The before/after of whole commands (run.py's is the same code with another command)."""
     path = tmp_path / "bench.json"
     result = run_bench("-c", "pid", "--stop-time", "0.1", "--repeat", "1", "--skip",
                        "libcosim", "--skip", "floor", "--skip", "inprocess", "--skip",
-                       "breakdown", "--sweep-stop-time", "0.9", "--sweep-seeds", "1", "--json",
-                       path)
+                       "breakdown", "--skip", "run-py", "--sweep-stop-time", "0.9",
+                       "--sweep-seeds", "1", "--json", path)
     assert result.returncode == 0, result.stderr[-3000:]
     report = json.loads(path.read_text())
-    for key in ("run_py", "sweep"):
-        assert report[key]["python"]["wall_s"]["min"] > 0
-        assert report[key]["native"]["wall_s"]["min"] > 0
-        assert report[key]["python/native"]["median"] == pytest.approx(
-            report[key]["python"]["wall_s"]["median"] / report[key]["native"]["wall_s"]["median"])
+    assert "run_py" not in report
+    sweep = report["sweep"]
+    assert sweep["python"]["wall_s"]["min"] > 0 and sweep["native"]["wall_s"]["min"] > 0
+    assert sweep["python/native"]["median"] == pytest.approx(
+        sweep["python"]["wall_s"]["median"] / sweep["native"]["wall_s"]["median"])
     assert "sweep --preset kc, four controllers, 1 seeds (0.9 s runs" in result.stdout
 
 
