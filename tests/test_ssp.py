@@ -26,7 +26,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from lxml import etree
 
-from auvmslib.interface import CONNECTIONS, CONTROLLERS, system_components
+from auvmslib.interface import CONNECTIONS, CONTROLLERS, PARAMETER_SETS, system_components
 from auvmslib.plant import PlantSettings
 from orchestration import build
 from orchestration.errors import SspBuildError, SspError, SspSimulationError, SspUnsupported
@@ -154,11 +154,10 @@ def test_every_ssd_and_ssv_validates_and_the_archive_holds_what_it_references(st
         names = set(archive.namelist())
         ssds = _archive_xml(archive, ".ssd")
         ssvs = _archive_xml(archive, ".ssv")
-    assert sorted(n for n, _ in ssds) == ["SystemStructure.ssd", "nominal.ssd", "paper.ssd"]
-    assert sorted(n for n, _ in ssvs) == ["resources/controller.nominal.ssv",
-                                          "resources/controller.paper.ssv",
-                                          "resources/plant.nominal.ssv",
-                                          "resources/plant.paper.ssv"]
+    assert sorted(n for n, _ in ssds) == sorted(["SystemStructure.ssd",
+                                                 *(f"{s}.ssd" for s in PARAMETER_SETS)])
+    assert sorted(n for n, _ in ssvs) == sorted(f"resources/{c}.{s}.ssv" for s in PARAMETER_SETS
+                                                for c in ("controller", "plant"))
     for name, root in ssds:
         validate_against_schema(root, "ssd", name)
         referenced = {e.get("source") for e in root.iter(f"{{{NS['ssd']}}}Component",
@@ -166,7 +165,7 @@ def test_every_ssd_and_ssv_validates_and_the_archive_holds_what_it_references(st
         assert referenced <= names, f"{name} references {referenced - names}"
     for name, root in ssvs:
         validate_against_schema(root, "ssv", name)
-    assert names == {"SystemStructure.ssd", "nominal.ssd", "paper.ssd",
+    assert names == {"SystemStructure.ssd", *(f"{s}.ssd" for s in PARAMETER_SETS),
                      *(n for n, _ in ssvs), "resources/StubTrajectory.fmu",
                      "resources/StubController.fmu", "resources/AuvmsPlant.fmu"}
 
@@ -196,7 +195,7 @@ def test_the_ssd_has_the_contract_connections_units_and_libcosim_step_annotation
     used = {c.find("*").get("unit") for c in root.iterfind(".//ssd:Connector", NS)} - {None}
     assert used == set(units)
     bindings = [b.get("source") for b in plant.iterfind(".//ssd:ParameterBinding", NS)]
-    assert bindings == ["resources/plant.nominal.ssv", "resources/plant.paper.ssv"]
+    assert bindings == [f"resources/plant.{s}.ssv" for s in PARAMETER_SETS]
 
 
 def _parameter_set(name: str) -> dict[str, object]:
@@ -256,7 +255,7 @@ def test_the_real_archives_validate(controller, tmp_path):
     target = builder.write_ssp(tmp_path / f"auvms_{controller}.ssp", f"auvms_{controller}", "x",
                                builder.system_fmus(controller))
     with SspSystem(target) as system:
-        assert system.parameter_set_names == ["nominal", "paper"]
+        assert system.parameter_set_names == list(PARAMETER_SETS)
         assert system.step_size == 0.01 and system.stop_time == 180.0
 
 
@@ -329,7 +328,7 @@ def test_master_equals_a_hand_written_loop_bit_for_bit(stub_ssp, stub_fmus):
 
 def test_parameter_sets_are_chosen_by_name_like_libcosim(stub_ssp):
     with SspSystem(stub_ssp) as system:
-        assert system.parameter_set_names == ["nominal", "paper"]
+        assert system.parameter_set_names == list(PARAMETER_SETS)
         assert system.parameter_values()["plant.current_x"] == 0.0          # first binding
         paper = system.parameter_values("paper")
         assert paper["plant.current_x"] == 0.2 and paper["controller.model_scale"] == 0.8

@@ -26,8 +26,8 @@ from pathlib import Path
 from fmpy import read_model_description
 from lxml import etree
 
-from auvmslib.interface import (CONNECTIONS, CONTROLLERS, DEFAULT_EXPERIMENT, PARAMETER_SETS,
-                                system_components)
+from auvmslib.interface import (CONFIGURATIONS, CONNECTIONS, CONTROLLER_COMPONENT,
+                                DEFAULT_EXPERIMENT, PARAMETER_SETS, system_components)
 
 from orchestration.errors import SspBuildError, SspError
 from orchestration.paths import PARAMETER_SET_DIR, PROJECT_ROOT, fmu_path, ssp_path
@@ -191,9 +191,23 @@ def _xml_bytes(root) -> bytes:
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
+def _configured_set(data: bytes, configuration) -> bytes:
+    """A controller's parameter set (.ssv bytes) with the configuration's parameters
+    appended (auvmslib.interface.Configuration.parameters, Reals)."""
+    if not configuration:
+        return data
+    root = etree.fromstring(data)
+    parameters = root.find("ssv:Parameters", NS)
+    for name, value in configuration:
+        _element(_element(parameters, "ssv:Parameter", name=name), "ssv:Real", value=repr(value))
+    etree.indent(root, space="  ")
+    return _xml_bytes(root)
+
+
 def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[str, Path],
-              parameter_set_dir: Path = PARAMETER_SET_DIR) -> Path:
-    """Write the archive `target` for the components `fmus` (name -> FMU file)."""
+              parameter_set_dir: Path = PARAMETER_SET_DIR, configuration=()) -> Path:
+    """Write the archive `target` for the components `fmus` (name -> FMU file); the
+    controller's parameter sets get the `configuration`'s (name, value) pairs."""
     missing = [str(p) for p in fmus.values() if not p.is_file()]
     if missing:
         raise SspBuildError(f"{system_name}: FMU not built: {', '.join(missing)}")
@@ -205,6 +219,8 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
         for name in _read_parameter_set(binding, descriptions[binding.component]):
             if name not in parameter_names.setdefault(binding.component, []):
                 parameter_names[binding.component].append(name)
+    if configuration:
+        parameter_names.setdefault(CONTROLLER_COMPONENT, []).extend(n for n, _ in configuration)
     documents = {"SystemStructure.ssd": bindings}
     for set_name in dict.fromkeys(b.name for b in bindings):
         documents[f"{set_name}.ssd"] = [b for b in bindings if b.name == set_name]
@@ -215,7 +231,9 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
         validate_against_schema(root, "ssd", f"{system_name}/{file_name}")
         files[file_name] = _xml_bytes(root)
     for binding in bindings:
-        files[binding.resource] = binding.path.read_bytes()
+        data = binding.path.read_bytes()
+        files[binding.resource] = _configured_set(data, configuration) \
+            if binding.component == CONTROLLER_COMPONENT else data
     for fmu in fmus.values():
         files[f"resources/{fmu.name}"] = fmu.read_bytes()
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -231,8 +249,9 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
 
 
 # -- the build step --------------------------------------------------------------------------
-def input_digest(fmus: dict[str, Path], parameter_set_dir: Path = PARAMETER_SET_DIR) -> str:
-    digest = hashlib.sha256()
+def input_digest(fmus: dict[str, Path], parameter_set_dir: Path = PARAMETER_SET_DIR,
+                 configuration=()) -> str:
+    digest = hashlib.sha256(repr(tuple(configuration)).encode())
     for source in (Path(__file__), Path(__file__).with_name("format.py")):
         digest.update(source.read_bytes())
     for component, fmu in fmus.items():
@@ -247,27 +266,31 @@ def _stamp(target: Path) -> Path:
 
 
 def build_ssp(controller: str, force: bool = False, quiet: bool = False) -> Path:
-    """Build build/ssp/auvms_<controller>.ssp unless it is up to date."""
+    """Build build/ssp/auvms_<controller>.ssp (a configuration's key) unless it is up to
+    date."""
     target, fmus = ssp_path(controller), system_fmus(controller)
+    configuration = CONFIGURATIONS[controller].parameters
     missing = [str(p) for p in fmus.values() if not p.is_file()]
     if missing:
         raise SspBuildError(f"auvms_{controller}.ssp needs FMUs that are not built: "
                             f"{', '.join(missing)}")
-    digest = input_digest(fmus)
+    digest = input_digest(fmus, configuration=configuration)
     stamp = _stamp(target)
     if not force and target.is_file() and stamp.is_file() and stamp.read_text() == digest:
         return target
     if not quiet:
         print(f"[build] {target.name}", file=sys.stderr, flush=True)
-    write_ssp(target, f"auvms_{controller}",
-              f"AUVMS task-space tracking with the {CONTROLLERS[controller].model.name}", fmus)
+    system = CONFIGURATIONS[controller]
+    configured = f" ({system.label})" if configuration else ""
+    write_ssp(target, f"auvms_{controller}", f"AUVMS task-space tracking with the "
+              f"{system.controller.model.name}{configured}", fmus, configuration=configuration)
     stamp.write_text(digest)
     return target
 
 
 def build_ssps(force: bool = False, quiet: bool = False) -> list[Path]:
-    """Build the system of every controller of the registry (its FMUs must be built)."""
-    return [build_ssp(controller, force=force, quiet=quiet) for controller in CONTROLLERS]
+    """Build the system of every configuration (its FMUs must be built)."""
+    return [build_ssp(controller, force=force, quiet=quiet) for controller in CONFIGURATIONS]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,6 +1,8 @@
 """The project's FMUs and systems as data (docs/interfaces.md): the six models, the
-controller registry, the components and connections of a system, its default experiment
-and parameter sets, and every FMU's complete, ordered variable table.
+controller registry, the configurations (the systems the orchestration runs: a controller
+and the values its system gives its FMU's parameters), the components and connections of a
+system, its default experiment and parameter sets, and every FMU's complete, ordered
+variable table.
 
 fmu_variables(model_name) is the one definition of an FMU's variables: name, type,
 causality, variability, start value, unit, description and the requirement on a value set.
@@ -22,6 +24,7 @@ from .plant import PlantSettings
 from .signals import (CONTROLLER_INPUTS, CONTROLLER_OUTPUTS, PLANT_INPUTS, PLANT_MEASURED,
                       PLANT_OUTPUTS, TRAJECTORY_OUTPUTS, UNIT_DEFINITIONS)
 from .trajectory import TrajectorySettings
+from .tuning import TUNED_PID_POLE, tuned_pid_gains
 
 
 @dataclass(frozen=True)
@@ -78,15 +81,39 @@ MODELS: dict[str, Model] = {m.name: m for m in (
     PLANT, TRAJECTORY, *(c.model for c in CONTROLLERS.values()))}
 
 
-def label(controller: str) -> str:
-    """How figures and tables name a controller: the registry's label, else the name itself
-    (a user's system)."""
-    return CONTROLLERS[controller].label if controller in CONTROLLERS else controller
+@dataclass(frozen=True)
+class Configuration:
+    """A system of the project (build/ssp/auvms_<key>.ssp): a controller of the registry, the
+    values its system gives the controller FMU's parameters on top of every parameter set
+    (none for the paper's four), and how figures and tables label and colour it."""
+
+    key: str
+    controller: Controller
+    label: str
+    colour: str
+    parameters: tuple[tuple[str, float], ...] = ()
 
 
-def colour(controller: str) -> str | None:
-    """The controller's colour in every figure (None, the default cycle, for others)."""
-    return CONTROLLERS[controller].colour if controller in CONTROLLERS else None
+# The systems, in the order the command line runs and lists them: each controller as the
+# paper gives it, then the PID tuned for this plant by a stated method (auvmslib.tuning: a
+# triple pole at -TUNED_PID_POLE on the geometric-mean task inertia), a second PID row beside
+# the paper's gains: the same FMU, its own system.
+PID_TUNED = "pid_tuned"
+CONFIGURATIONS: dict[str, Configuration] = {
+    **{c.key: Configuration(c.key, c, c.label, c.colour) for c in CONTROLLERS.values()},
+    PID_TUNED: Configuration(PID_TUNED, CONTROLLERS["pid"], "PID (tuned)", "tab:purple",
+                             tuple(sorted(tuned_pid_gains(pole=TUNED_PID_POLE).items())))}
+
+
+def label(system: str) -> str:
+    """How figures and tables name a system: its configuration's label, else the name
+    itself (a user's system)."""
+    return CONFIGURATIONS[system].label if system in CONFIGURATIONS else system
+
+
+def colour(system: str) -> str | None:
+    """The system's colour in every figure (None, the default cycle, for others)."""
+    return CONFIGURATIONS[system].colour if system in CONFIGURATIONS else None
 
 
 def controller_of_model(model_name: str) -> Controller:
@@ -126,14 +153,23 @@ CONNECTIONS: tuple[tuple[str, str, str, str], ...] = (
 # The systems' parameter sets (ssp/parameter_sets/<component>.<set>.ssv): none of the
 # paper's disturbances, and the paper's Section V-C scenario. An archive binds them in this
 # order; the first is the default set (libcosim applies each component's first binding).
+# Then the conditions that judge the paper's claims (orchestration/conditions.py, which
+# writes their files from the paper's): its uncertainties without sensor noise; its noise
+# without the bias (zero mean, same std); every model coefficient off by its own seeded
+# random factor (model seed 1; plant as without noise); an initial end-effector error of
+# 0.05 m per axis (plant as without noise).
 NOMINAL_SCENARIO, PAPER_SCENARIO = "nominal", "paper"
-PARAMETER_SETS = (NOMINAL_SCENARIO, PAPER_SCENARIO)
+PAPER_NO_NOISE, PAPER_ZERO_MEAN_NOISE = "paper_no_noise", "paper_zero_mean_noise"
+RANDOM_MODEL, INITIAL_ERROR = "random_model", "initial_error"
+PARAMETER_SETS = (NOMINAL_SCENARIO, PAPER_SCENARIO, PAPER_NO_NOISE, PAPER_ZERO_MEAN_NOISE,
+                  RANDOM_MODEL, INITIAL_ERROR)
 
 
-def system_components(controller: str) -> tuple[Component, ...]:
-    """The components of the system with the registry's `controller`, in SSD order."""
+def system_components(system: str) -> tuple[Component, ...]:
+    """The components of the system of the configuration `system` (a controller's key for
+    the paper's four), in SSD order."""
     return (Component(TRAJECTORY_COMPONENT, TRAJECTORY),
-            Component(CONTROLLER_COMPONENT, CONTROLLERS[controller].model),
+            Component(CONTROLLER_COMPONENT, CONFIGURATIONS[system].controller.model),
             Component(PLANT_COMPONENT, PLANT))
 
 
