@@ -31,10 +31,17 @@ class RsiflcSettings:
     Lambda: float = param_field(5.0, "1/s", "feed-forward and sliding-variable gain (Lambda I2)",
                                 POSITIVE)
     Gamma: float = param_field(2.0, "kg/s", "disturbance-estimator gain (Gamma I2)", POSITIVE)
-    chi: float = param_field(1.0, "1", "slope of the SIFLC switching line on normalized inputs",
-                             POSITIVE)
-    k1: float = param_field(1.0, "1", "SIFLC input normalization scale (s -> ds)", POSITIVE)
+    chi: float = param_field(1.0, "1", "slope of the SIFLC switching line on the normalized "
+                             "inputs (enters only 1/sqrt(1 + chi^2)); the physical slope of the "
+                             "augmented line (24) is 2 Lambda: Lambda = chi_phys / 2", POSITIVE)
+    k1: float = param_field(1.0, "1", "SIFLC input normalization (s -> ds): 1/V, V the "
+                            "velocity error (m/s) mapped to 1; the position error mapped to 1 "
+                            "is then E = V / (2 Lambda)", POSITIVE)
     k2: float = param_field(1.0, "1", "SIFLC output scale", POSITIVE)
+    upsilon0_x: float = param_field(0.0, "N", "initial estimator state Upsilon(0), x: the "
+                                    "initial disturbance estimate at rest (the paper's random "
+                                    "values; the orchestration can draw them, seeded)")
+    upsilon0_y: float = param_field(0.0, "N", "initial estimator state Upsilon(0), y")
 
 
 class RsiflcLaw:
@@ -46,7 +53,8 @@ class RsiflcLaw:
 
     def __init__(self, settings: RsiflcSettings = RsiflcSettings()):
         self.settings = validate_fields(settings)
-        self.state = {"integral_e": (0.0, 0.0), "upsilon": (0.0, 0.0)}
+        self.state = {"integral_e": (0.0, 0.0),
+                      "upsilon": (float(settings.upsilon0_x), float(settings.upsilon0_y))}
 
     def task_force(self, ts: TaskState, step: float) -> tuple[tuple, tuple]:
         """(tau_ct, taudis_hat); then advances the internal states by `step`."""

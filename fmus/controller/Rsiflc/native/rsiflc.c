@@ -40,7 +40,9 @@ int rsiflc_init(RsiflcLaw *law, const RsiflcSettings *settings,
         return 0;
     }
     law->settings = *settings;
-    for (i = 0; i < 2; i++) law->state.integral_e[i] = law->state.upsilon[i] = 0.0;
+    for (i = 0; i < 2; i++) law->state.integral_e[i] = 0.0;
+    law->state.upsilon[0] = settings->upsilon0_x;
+    law->state.upsilon[1] = settings->upsilon0_y;
     return 1;
 }
 
