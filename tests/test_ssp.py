@@ -67,18 +67,23 @@ class StubTrajectory(AuvmsSlave):
 
 STUB_CONTROLLER = '''
 from auvmsfmi.slave import AuvmsSlave
+from auvmslib.control import NOMINAL_MODEL_PARAMETERS
 from auvmslib.interface import parameter_variable, signal_variables
+from auvmslib.parameters import PlantParameters
 from auvmslib.signals import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS
 
 class StubController(AuvmsSlave):
-    """Stand-in with the controllers' interface: a PD law on the vehicle position."""
+    """Stand-in with the controllers' interface (the contract's nominal-model parameters
+    included): a PD law on the vehicle position."""
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         for spec in (*signal_variables(CONTROLLER_INPUTS, "input"),
                      *signal_variables(CONTROLLER_OUTPUTS, "output"),
                      parameter_variable("model_scale", 1.0, "1"),
                      parameter_variable("kp", 40.0, "N/m"),
-                     parameter_variable("fail_from", 1e9, "s")):
+                     parameter_variable("fail_from", 1e9, "s"),
+                     *(parameter_variable(name, float(getattr(PlantParameters(), name)))
+                       for name in NOMINAL_MODEL_PARAMETERS)):
             self.declare(spec)
     def exit_initialization_mode(self):
         self._control()
@@ -334,7 +339,7 @@ def test_parameter_sets_are_chosen_by_name_like_libcosim(stub_ssp):
         assert paper["plant.current_x"] == 0.2 and paper["controller.model_scale"] == 0.8
         assert paper["plant.noise_enabled"] is True and paper["plant.noise_seed"] == 1
         with pytest.raises(SspError, match=r"unknown parameter set 'papr' \(this system has: "
-                                           r"'nominal', 'paper'\)"):
+                                           r"'nominal', 'paper', 'paper_no_noise'"):
             simulate(system, parameter_set="papr", stop_time=0.02)
     with SspSystem(stub_ssp, ssd_name="paper.ssd") as variant:
         assert variant.parameter_set_names == ["paper"]
@@ -404,7 +409,7 @@ def test_inline_parameter_values_with_a_prefix(unpacked):
               '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
               '</ssd:ParameterBinding>')
     with SspSystem(unpacked) as system:
-        assert system.parameter_set_names == ["nominal", "paper", "inline"]
+        assert system.parameter_set_names == [*PARAMETER_SETS, "inline"]
         assert system.parameter_values("inline") == {"plant.noise_seed": 7}
 
 
