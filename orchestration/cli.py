@@ -18,15 +18,20 @@ import os
 import sys
 from pathlib import Path
 
-from auvmslib.interface import CONTROLLERS, PAPER_SCENARIO, PARAMETER_SETS
+from auvmslib.interface import CONFIGURATIONS, NOMINAL_SCENARIO, PAPER_SCENARIO, PARAMETER_SETS
 
 from orchestration import runs, sweep, sweep_exec, sweep_report
 from orchestration.build import build_all
+from orchestration.conditions import DEFAULT_CONDITIONS, ScenarioOptions
 from orchestration.errors import SspError, UsageError
 from orchestration.paths import REFERENCE_DIR, RESULTS_DIR
 
 # The systems' parameter sets, the default (the paper's scenario) first.
 SCENARIOS = (PAPER_SCENARIO, *(s for s in PARAMETER_SETS if s != PAPER_SCENARIO))
+# The sets regress checks by default (the references of regression/).
+REGRESSION_SCENARIOS = (PAPER_SCENARIO, NOMINAL_SCENARIO)
+# Where `run` writes the conditions side by side (several -s, or none).
+CONDITIONS_RESULTS = "report"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -55,6 +60,23 @@ def _jobs(text: str) -> int:
     return int(text)
 
 
+def _error_pair(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 2 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"'{text}' is not EX,EY (two numbers, m)")
+    return values
+
+
+def _seed(text: str) -> int:
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number >= 0")
+    return int(text)
+
+
 def _positive(text: str) -> float:
     try:
         value = float(text)
@@ -68,16 +90,24 @@ def _positive(text: str) -> float:
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="run.py", description=__doc__.split("\n\n")[0],
                      formatter_class=argparse.RawDescriptionHelpFormatter,
-                     epilog="Without a command: `run` with its defaults (paper scenario, all "
-                            "four controllers, results/paper/).")
+                     epilog="Without a command: `run` with its defaults (the conditions of "
+                            "the paper's claims side by side, every controller, "
+                            f"results/{CONDITIONS_RESULTS}/).")
     commands = parser.add_subparsers(dest="command", parser_class=_Parser)
 
-    def common(p):
-        p.add_argument("-c", "--controller", action="append", choices=tuple(CONTROLLERS),
-                       help="controller to run (repeatable; default: all four)")
-        p.add_argument("-s", "--scenario", default=PAPER_SCENARIO, choices=SCENARIOS,
+    def common(p, several_scenarios=False):
+        p.add_argument("-c", "--controller", action="append", choices=tuple(CONFIGURATIONS),
+                       help="controller to run (repeatable; default: all; pid_tuned is the "
+                            "PID tuned for this plant)")
+        p.add_argument("-s", "--scenario", choices=SCENARIOS,
+                       action="append" if several_scenarios else "store",
+                       default=None if several_scenarios else PAPER_SCENARIO,
                        help="parameter set of the SSP systems: 'paper' (current, disturbance, "
-                            "noise, 80%% model; Section V-C) or 'nominal' (default: paper)")
+                            "noise, 80%% model; Section V-C), 'nominal' or a condition of "
+                            "orchestration/conditions.py" + (
+                                " (repeatable; default: the conditions of the paper's claims, "
+                                f"{', '.join(DEFAULT_CONDITIONS)})" if several_scenarios
+                                else " (default: paper)"))
         p.add_argument("--stop-time", type=_positive, help="simulated seconds (default: the "
                        "SSP's DefaultExperiment, 180 s)")
         p.add_argument("--step", type=_positive, help="communication step in s (default: the "
@@ -89,12 +119,22 @@ def make_parser() -> argparse.ArgumentParser:
         p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
 
     run = commands.add_parser("run", help="run a scenario and write results (default command)")
-    common(run)
+    common(run, several_scenarios=True)
+    run.add_argument("--initial-error", type=_error_pair, metavar="EX,EY",
+                     help="start the end effector EX, EY metres from the path (the vehicle "
+                          "moved, the arm in its pose)")
+    run.add_argument("--model-seed", type=_seed, metavar="N",
+                     help="the controllers' model with every coefficient off by its own "
+                          "random factor drawn from seed N (docs/parameters.md)")
+    run.add_argument("--random-estimates", type=_seed, metavar="SEED",
+                     help="random initial estimates of the RSIFLC's disturbance estimator "
+                          "(within +-1 N, drawn from SEED)")
     run.add_argument("--ssp", type=Path, action="append",
                      help="run this .ssp archive or unpacked folder instead of the project's "
                           "(repeatable; the result is named after the file)")
     run.add_argument("-o", "--output", type=Path,
-                     help="results folder (default: results/<scenario>/)")
+                     help="results folder (default: results/<scenario>/, or "
+                          f"results/{CONDITIONS_RESULTS}/ for several)")
     run.add_argument("-j", "--jobs", type=_jobs, default=os.cpu_count() or 1,
                      help="runs at once, each in its own process (default: the number of "
                           "CPUs)")
@@ -115,14 +155,21 @@ def make_parser() -> argparse.ArgumentParser:
 
 def command_run(args) -> int:
     systems = runs.named_systems(args.controller, args.ssp)
-    output = args.output or RESULTS_DIR / args.scenario
-    print(runs.compare_scenario(systems, args.scenario, dict(args.set), args.stop_time,
-                                args.step, args.jobs, output, args.quiet))
+    scenarios = list(dict.fromkeys(args.scenario or DEFAULT_CONDITIONS))
+    options = ScenarioOptions(args.initial_error, args.model_seed, args.random_estimates)
+    if len(scenarios) == 1:
+        output = args.output or RESULTS_DIR / scenarios[0]
+        print(runs.compare_scenario(systems, scenarios[0], dict(args.set), args.stop_time,
+                                    args.step, args.jobs, output, args.quiet, options))
+    else:
+        output = args.output or RESULTS_DIR / CONDITIONS_RESULTS
+        print(runs.compare_conditions(systems, scenarios, dict(args.set), args.stop_time,
+                                      args.step, args.jobs, output, args.quiet, options))
     return 0
 
 
 def command_regress(args) -> int:
-    scenarios = [args.scenario] if args.scenario else SCENARIOS
+    scenarios = [args.scenario] if args.scenario else REGRESSION_SCENARIOS
     return runs.regress(runs.named_systems(args.controller), scenarios, dict(args.set),
                         args.stop_time, args.step, args.references, args.update, args.quiet)
 

@@ -1,4 +1,6 @@
-"""The paper's Figs. 9-14 for several controllers overlaid, as PNG files.
+"""The paper's Figs. 9-14 for several controllers overlaid, as PNG files, and the figures of
+the conditions report (conditions side by side, the PID's stability, convergence, the
+robustness studies).
 
 Each `figN_*` function takes {controller: results} (results as in orchestration.metrics: a
 mapping column -> 1-D array with "time", or the master's structured array) and returns a
@@ -9,13 +11,14 @@ visible; the metrics never see this.
 """
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import FuncFormatter, NullFormatter
 
 from auvmslib.interface import PLANT_COMPONENT, colour, column, label
 
@@ -105,8 +108,9 @@ def fig10_task_error_norm(results_by_controller: ResultsByController) -> Figure:
 
 
 def fig11_vehicle_motion(results_by_controller: ResultsByController) -> Figure:
-    figure, axes = _new_figure(4, "Fig. 11 Vehicle motion in the horizontal plane")
-    panels = (("x", "x (m)"), ("y", "y (m)"), ("psi", "psi (rad)"), ("r", "r (rad/s)"))
+    figure, axes = _new_figure(6, "Fig. 11 Vehicle motion in the horizontal plane", 1.9)
+    panels = (("x", "x (m)"), ("y", "y (m)"), ("psi", "psi (rad)"),
+              ("u", "surge u (m/s)"), ("v", "sway v (m/s)"), ("r", "r (rad/s)"))
     for i, (ax, (name, ylabel)) in enumerate(zip(axes, panels)):
         _plot_series(ax, results_by_controller, _column_signal(column(PLANT_COMPONENT, name)),
                      ylabel, legend=i == 0)
@@ -202,3 +206,192 @@ def write_figures(results_by_controller: ResultsByController, out_dir: Path) -> 
         make(results_by_controller).savefig(path, format="png")
         paths.append(path)
     return paths
+
+
+# -- the figures of the conditions report (orchestration/report.py) --------------------------
+def _log_axis_plain(ax) -> None:
+    """A log y axis with plain tick labels (0.001, not 10^-3)."""
+    ax.set_yscale("log")
+    plain = FuncFormatter(lambda value, _: f"{value:g}")
+    ax.yaxis.set_major_formatter(plain)
+    ax.yaxis.set_minor_formatter(NullFormatter())
+
+
+def fig_conditions(statistics: Mapping[str, Mapping[str, Mapping]], titles: Mapping[str, str],
+                   paper_norm_rms: Mapping[str, float], floor: float) -> Figure:
+    """Table IV's RMS per condition, as the norm: bars per controller, true and measured
+    error (two panels, log scale), the paper's values as markers, the bias floor as a line."""
+    conditions = list(statistics)
+    controllers = paper_order(dict.fromkeys(c for s in statistics.values() for c in s))
+    figure = Figure(figsize=(11.0, 7.4), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.subplots(2, 1, sharex=True)
+    figure.suptitle("Task-space error norm, RMS every 0.9 s, per condition")
+    width = 0.8 / len(controllers)
+    for ax, kind in zip(axes, ("true", "measured")):
+        for i, controller in enumerate(controllers):
+            values = [statistics[c][controller]["metrics"]["samplings"]["every_0.9s"][kind]
+                      ["norm"]["rms"] if controller in statistics[c] else np.nan
+                      for c in conditions]
+            ax.bar(np.arange(len(conditions)) + (i - (len(controllers) - 1) / 2) * width,
+                   values, width, label=label(controller), color=colour(controller))
+        for i, controller in enumerate(controllers):
+            if controller in paper_norm_rms:
+                x = np.arange(len(conditions)) + (i - (len(controllers) - 1) / 2) * width
+                ax.plot(x, [paper_norm_rms[controller]] * len(conditions), "k_",
+                        markersize=9, markeredgewidth=2,
+                        label="paper's Table IV" if i == 0 else None)
+        if kind == "true":
+            ax.axhline(floor, color="grey", linestyle="--", linewidth=1.0,
+                       label=f"bias floor 0.01 sqrt(2) = {floor:.4f} m")
+        _log_axis_plain(ax)
+        ax.set_ylabel(f"RMS of ||e|| (m), {kind} end effector")
+        ax.grid(True, axis="y", which="both", alpha=0.3)
+    axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    axes[-1].set_xticks(np.arange(len(conditions)),
+                        [titles.get(c, c) for c in conditions], fontsize="small")
+    return figure
+
+
+def fig_task_inertia(time: Sequence[float], eigenvalues: Sequence[Sequence[float]],
+                     limits: Mapping[str, float], run_label: str) -> Figure:
+    """The task inertia's eigenvalues along the path against each PID's Routh-Hurwitz limit
+    KP KD / KI (a direction is stable iff its eigenvalue is below the limit)."""
+    figure = Figure(figsize=(9.0, 5.0), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(figure)
+    ax = figure.subplots()
+    values = np.asarray(eigenvalues, float)
+    for j, name in enumerate(("light direction", "heavy direction")):
+        ax.plot(time, values[:, j], color="k", linestyle="-" if j else ":",
+                label=f"task inertia, {name}")
+    for key, limit in limits.items():
+        ax.axhline(limit, color=colour(key), linewidth=1.5,
+                   label=f"{label(key)}: KP KD / KI = {limit:.3g} kg")
+    _log_axis_plain(ax)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("kg")
+    ax.set_title(f"PID stability along the path ({run_label}): stable iff the task inertia "
+                 "is below KP KD / KI", fontsize="medium")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize="small")
+    return figure
+
+
+def fig_pid_poles(analysis: Mapping) -> Figure:
+    """Left: the poles of the PID loops in the s-plane (per axis at the rest pose's two task
+    inertias, and the sampled loop with the plant's lags); right: the tuning scan, the
+    smallest damping ratio of the sampled loop against the triple pole placed."""
+    figure = Figure(figsize=(12.0, 4.8), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(figure)
+    poles_ax, scan_ax = figure.subplots(1, 2, width_ratios=(1.4, 1.0))
+    for key, data in analysis["pid"].items():
+        axis = np.array([p for poles in data["axis_poles"] for p in poles])
+        sampled = np.array(data["sampled_poles"])
+        poles_ax.plot(axis[:, 0], axis[:, 1], "o", color=colour(key), markersize=7,
+                      label=f"{label(key)}: per axis (Routh), rest pose")
+        poles_ax.plot(sampled[:, 0], sampled[:, 1], "x", color=colour(key), markersize=7,
+                      label=f"{label(key)}: sampled loop with lags (80 % model)")
+    poles_ax.axvline(0.0, color="grey", linewidth=1.0)
+    poles_ax.set_xlim(-12.0, 1.0)
+    poles_ax.set_ylim(-3.0, 3.0)
+    poles_ax.set_xlabel("real part (1/s)")
+    poles_ax.set_ylabel("imaginary part (rad/s)")
+    poles_ax.set_title("poles of the closed task loop (right of 0: unstable)",
+                       fontsize="medium")
+    poles_ax.grid(True, alpha=0.3)
+    poles_ax.legend(loc="lower left", fontsize="x-small")
+    scan = analysis["tuning_scan"]
+    poles = [float(p) for p in scan]
+    damping = [scan[p]["damping"] for p in scan]
+    scan_ax.plot(poles, damping, "o-", color=colour("pid_tuned"))
+    scan_ax.axhline(analysis["tuned_pid_min_damping"], color="grey", linestyle="--",
+                    label=f"required damping {analysis['tuned_pid_min_damping']:g}")
+    scan_ax.axhline(0.0, color="k", linewidth=0.8)
+    scan_ax.axvline(analysis["tuned_pid_pole"], color=colour("pid_tuned"), linestyle=":",
+                    label=f"chosen pole {analysis['tuned_pid_pole']:g} 1/s")
+    scan_ax.set_xlabel("triple pole at -p (1/s) on the geometric-mean inertia")
+    scan_ax.set_ylabel("smallest damping ratio, sampled loop")
+    scan_ax.set_title("tuning: the largest p that keeps the damping", fontsize="medium")
+    scan_ax.grid(True, alpha=0.3)
+    scan_ax.legend(loc="upper right", fontsize="small")
+    return figure
+
+
+def fig_convergence(results_by_controller: ResultsByController, window: float,
+                    converged: float) -> Figure:
+    """The true error norm over the first `window` s of a run that starts off the path."""
+    figure, (ax,) = _new_figure(1, "Convergence from an initial end-effector error "
+                                   "(true error norm)", 3.8)
+    def norm(results):
+        error = true_error(results)
+        inside = error.time <= error.time[0] + window + 1e-9
+        return error.time[inside], np.maximum(error.norm[inside], 1e-9)
+    _plot_series(ax, results_by_controller, norm, "||e|| (m)", legend=False)
+    ax.axhline(converged, color="grey", linestyle="--", linewidth=1.0,
+               label=f"{converged * 1000:g} mm")
+    _log_axis_plain(ax)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    return figure
+
+
+def fig_monte_carlo(values: Mapping[str, Mapping[str, Sequence[float]]],
+                    reference: Mapping[str, float], metric_label: str) -> Figure:
+    """One strip per controller and study: the metric of every model seed, its median (bar),
+    and the value with the paper's uniform 80 % model (reference, diamond)."""
+    studies = list(values)
+    controllers = paper_order(dict.fromkeys(c for v in values.values() for c in v))
+    figure = Figure(figsize=(10.0, 4.8), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(figure)
+    ax = figure.subplots()
+    width = 0.8 / max(1, len(studies))
+    rng = np.random.default_rng(0)  # horizontal jitter of the dots only
+    for j, study in enumerate(studies):
+        for i, controller in enumerate(controllers):
+            points = np.asarray(values[study].get(controller, []), float)
+            if not points.size:
+                continue
+            x = i + (j - (len(studies) - 1) / 2) * width
+            ax.plot(x + rng.uniform(-0.25, 0.25, points.size) * width, points,
+                    "o" if j == 0 else "s", color=colour(controller), alpha=0.6, markersize=4,
+                    label=study if i == 0 else None,
+                    markerfacecolor=colour(controller) if j == 0 else "none")
+            ax.plot([x - 0.4 * width, x + 0.4 * width], [np.median(points)] * 2, "k-",
+                    linewidth=2)
+    for i, controller in enumerate(controllers):
+        if controller in reference:
+            ax.plot(i, reference[controller], "D", color="k", markerfacecolor="none",
+                    markersize=7, label="uniform 80 % model (b)" if i == 0 else None)
+    _log_axis_plain(ax)
+    ax.set_xticks(range(len(controllers)), [label(c) for c in controllers])
+    ax.set_ylabel(metric_label)
+    ax.set_title("Random model errors: every model seed (dots), median (bar)",
+                 fontsize="medium")
+    ax.grid(True, axis="y", which="both", alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    return figure
+
+
+def fig_lag_sweeps(curves: Mapping[str, Mapping[str, tuple[Sequence[float], Sequence[float]]]],
+                   linear_limits: Mapping[str, Mapping[str, float]], metric_label: str
+                   ) -> Figure:
+    """The metric against each lag (one panel per lag: {lag: {controller: (x, y)}}), with
+    the linear stability limits at rest as vertical lines ({lag: {controller: value}})."""
+    figure = Figure(figsize=(11.0, 4.6), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.subplots(1, len(curves), sharey=True, squeeze=False)[0]
+    for ax, (lag, lines) in zip(axes, curves.items()):
+        for controller in paper_order(lines):
+            x, y = lines[controller]
+            ax.plot(x, y, "o-", color=colour(controller), label=label(controller),
+                    markersize=4)
+        for controller, limit in linear_limits.get(lag, {}).items():
+            if limit is not None and limit <= max(max(x) for x, _ in lines.values()):
+                ax.axvline(limit, color=colour(controller), linestyle="--", linewidth=1.0)
+        ax.set_xlabel(f"{lag} (s)")
+        ax.grid(True, which="both", alpha=0.3)
+    _log_axis_plain(axes[0])
+    axes[0].set_ylabel(metric_label)
+    axes[-1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    figure.suptitle("Where each controller's range ends: the actuator lags (dashed: linear "
+                    "stability limit at rest)", fontsize="medium")
+    return figure

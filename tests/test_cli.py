@@ -32,11 +32,12 @@ def assert_one_line_error(result, *fragments):
 
 def test_short_run_writes_results_tables_and_figures(tmp_path):
     out = tmp_path / "results"
-    result = run_cli("-c", "rsiflc", "-c", "pid", "--stop-time", "2", "-o", out, "-q")
+    result = run_cli("-c", "rsiflc", "-c", "pid", "-s", "paper", "--stop-time", "2", "-o", out,
+                     "-q")
     assert result.returncode == 0, result.stderr
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(["rsiflc.csv", "pid.csv", "metrics.json", "table_iv.md",
-                            "table_iv.csv", "report.md"] +
+                            "table_iv.csv", "report.md", "report.html"] +
                            [f"fig{n:02d}_{s}.png" for n, s in
                             ((9, "control_input_norm"), (10, "task_error_norm"),
                              (11, "vehicle_motion"), (12, "joint_angles"), (13, "task_errors"),
@@ -52,8 +53,8 @@ def test_runs_in_worker_processes_equal_runs_in_one_process(tmp_path):
     """-j 2 runs the controllers in two processes at once; the CSVs are byte for byte those
     of -j 1, and a failing run still leaves no results."""
     for jobs in (1, 2):
-        result = run_cli("-c", "smc", "-c", "cflc", "--stop-time", "0.5", "-j", jobs,
-                         "-o", tmp_path / f"j{jobs}", "-q")
+        result = run_cli("-c", "smc", "-c", "cflc", "-s", "paper", "--stop-time", "0.5", "-j",
+                         jobs, "-o", tmp_path / f"j{jobs}", "-q")
         assert result.returncode == 0, result.stderr
     for name in ("smc.csv", "cflc.csv", "metrics.json"):
         assert (tmp_path / "j1" / name).read_bytes() == (tmp_path / "j2" / name).read_bytes()

@@ -31,7 +31,7 @@ def synthetic_results(ex, ey, time=PAPER_TIME, measured_offset=(0.0, 0.0), seed=
                "plant.ee_x": ee_x, "plant.ee_y": ee_y,
                "controller.ee_x_m": np.r_[0.0, ee_x[:-1] + measured_offset[0]],
                "controller.ee_y_m": np.r_[0.0, ee_y[:-1] + measured_offset[1]]}
-    for name in ("x", "y", "psi", "r", "q1", "q2"):
+    for name in ("x", "y", "psi", "u", "v", "r", "q1", "q2"):
         results[f"plant.{name}"] = np.cos(time / 30 + len(name)) + 0.01 * rng.standard_normal(
             len(time))
     for name in metrics.THRUST_COMMANDS + metrics.JOINT_TORQUE_COMMANDS:
@@ -189,7 +189,7 @@ def test_table_iv_layout(tmp_path, short_runs):
     by_controller = {c: controller_metrics(r) for c, r in short_runs.items()}
     paths = write_report(by_controller, tmp_path, "short", "every 0.9 s", figure_paths=[])
     assert [p.name for p in paths] == ["metrics.json", "table_iv.md", "table_iv.csv",
-                                       "report.md"]
+                                       "report.md", "report.html"]
     with (tmp_path / "table_iv.csv").open(newline="") as stream:
         rows = list(csv.reader(stream))
     assert rows[0] == ["sampling", "error", "controller", "x ME", "x RMS", "x L2", "y ME",
