@@ -30,8 +30,12 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from auvmslib.interface import CONTROLLERS, PLANT_COMPONENT
+from auvmslib.interface import CONFIGURATIONS, PID_TUNED, PLANT_COMPONENT
+from auvmslib.tuning import geometric_mean_inertia, pole_placement_pid, rest_configuration, \
+    task_inertia
+from auvmslib.parameters import PlantParameters
 
+from orchestration.conditions import HARD_SPREADS, random_model_overrides
 from orchestration.errors import SspError, UsageError
 from orchestration.metrics import METRIC_COLUMNS, PAPER_SAMPLING
 from orchestration.paths import SWEEPS_DIR, ssp_path
@@ -190,8 +194,28 @@ def _direct(name: str) -> Mapping_:
     return lambda value: {f"controller.{name}": value}
 
 
+def _tuned_pid_pole(value: float) -> dict[str, float]:
+    """The tuned PID's method (auvmslib.tuning) with its triple pole at -value: the PID with
+    the closed-loop bandwidth of an RSIFLC whose Lambda is value."""
+    inertia = geometric_mean_inertia(task_inertia(PlantParameters(), rest_configuration()))
+    return {f"controller.{name}": _clean(gain)
+            for name, gain in pole_placement_pid(inertia, value).items()}
+
+
+def _plant(name: str) -> Mapping_:
+    return lambda value: {f"{PLANT_COMPONENT}.{name}": value}
+
+
+def _random_model(spreads=None) -> Mapping_:
+    return lambda value: random_model_overrides(int(value), spreads)
+
+
+_TUNED = dict(CONFIGURATIONS[PID_TUNED].parameters)
 _NO_ESTIMATOR = ("has no disturbance estimator, so nothing corresponds to Gamma (only the "
-                 "RSIFLC has one); sweep one of its own parameters with --param instead")
+                 "RSIFLC has one; the tuned PID's integral gain stands in for it); sweep one "
+                 "of its own parameters with --param instead")
+_LAGS_CLAIM = ("the paper gives no actuator lags: its results should hold for the lag "
+               "chosen here (0.05 s for the joint motors, 0.1 s for the thrusters) and below")
 _NO_SLOPE = ("has no separate error-dynamics slope: {detail}; sweep those with --param instead")
 
 PRESETS = {
@@ -200,19 +224,23 @@ PRESETS = {
         Axis("Kc", (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 40.0, 80.0), True,
              "Kc (RSIFLC, CFLC); other controllers: their feedback gains x Kc / 5"),
         {"rsiflc": _direct("Kc"), "cflc": _direct("Kc"),
-         "smc": _scaled(Ks1=2.0, Ks2=3.0), "pid": _scaled(KP=2.5, KI=3.5, KD=1.0)},
+         "smc": _scaled(Ks1=2.0, Ks2=3.0), "pid": _scaled(KP=2.5, KI=3.5, KD=1.0),
+         PID_TUNED: _scaled(**_TUNED)},
         "similar control performance for Kc from 0.05 to 80", (0.05, 80.0)),
     "gamma": Preset(
         "gamma", "Fig. 15(b): task-error norm against the estimator gain Gamma",
-        Axis("Gamma", (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0), True, "Gamma"),
+        Axis("Gamma", (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0), True,
+             "Gamma (RSIFLC); tuned PID: its integral gain KI x Gamma / 2"),
         {"rsiflc": _direct("Gamma"), "cflc": "CFLC " + _NO_ESTIMATOR,
-         "smc": "SMC " + _NO_ESTIMATOR, "pid": "PID " + _NO_ESTIMATOR},
+         "smc": "SMC " + _NO_ESTIMATOR, "pid": "PID " + _NO_ESTIMATOR,
+         PID_TUNED: lambda value: {"controller.KI": _clean(_TUNED["KI"] * value / 2.0)}},
         "control performance almost the same for Gamma from 0.05 to 50", (0.05, 50.0)),
     "lambda": Preset(
         "lambda", "Fig. 16(a): task-error norm against the gain Lambda",
         Axis("Lambda", (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0), False,
-             "Lambda (RSIFLC); SMC: sliding-surface slope lambda"),
+             "Lambda (RSIFLC); SMC: sliding-surface slope lambda; tuned PID: its triple pole"),
         {"rsiflc": _direct("Lambda"), "smc": _direct("sliding_lambda"),
+         PID_TUNED: _tuned_pid_pole,
          "cflc": "CFLC " + _NO_SLOPE.format(detail="its switching line is set by the ratio "
                                              "edot_scale / e_scale, which also scales its gain"),
          "pid": "PID " + _NO_SLOPE.format(detail="its slope KP / KD cannot change without "
@@ -223,8 +251,36 @@ PRESETS = {
         Axis("inertia_error_pct", tuple(float(p) for p in range(20, 75, 5)), False,
              "model error (%): controller.model_scale = 1 - error / 100"),
         {c: (lambda value: {"controller.model_scale": _clean(1.0 - value / 100.0)})
-         for c in CONTROLLERS},
+         for c in CONFIGURATIONS},
         "good performance even with a 70 % error in the inertia matrix", (20.0, 70.0)),
+    # Robustness studies beyond the paper's figures (issue 14); their scenarios have no noise,
+    # so one seed each (-s paper_no_noise, or random_model for the Monte Carlo).
+    "montecarlo": Preset(
+        "montecarlo", "Monte Carlo over random model errors (every coefficient x/ 1.3, "
+        "geometry x/ 1.05)",
+        Axis("model_seed", tuple(float(s) for s in range(1, 21)), False,
+             "model seed (orchestration/conditions.py: random_model_overrides)"),
+        {c: _random_model() for c in CONFIGURATIONS},
+        "poor knowledge of the system model matrices is sufficient (Conclusion 4)",
+        (1.0, 20.0), seeds=1),
+    "montecarlo-hard": Preset(
+        "montecarlo-hard", "Monte Carlo over random model errors (inertia, added mass and "
+        "damping x/ 2, geometry x/ 1.05)",
+        Axis("model_seed", tuple(float(s) for s in range(1, 11)), False,
+             "model seed (random_model_overrides, spreads x/ 2)"),
+        {c: _random_model(HARD_SPREADS) for c in CONFIGURATIONS},
+        "poor knowledge of the system model matrices is sufficient (Conclusion 4)",
+        (1.0, 10.0), seeds=1),
+    "t-motor": Preset(
+        "t-motor", "Joint-motor lag: task-error norm against T_motor",
+        Axis("T_motor", (0.0, 0.025, 0.05, 0.075, 0.1, 0.125, 0.15, 0.2), False,
+             "joint-motor time constant T_motor (s)"),
+        {c: _plant("T_motor") for c in CONFIGURATIONS}, _LAGS_CLAIM, (0.0, 0.05), seeds=1),
+    "t-thruster": Preset(
+        "t-thruster", "Thruster lag: task-error norm against T_thruster",
+        Axis("T_thruster", (0.0, 0.05, 0.1, 0.15, 0.2, 0.3), False,
+             "thruster time constant T_thruster (s)"),
+        {c: _plant("T_thruster") for c in CONFIGURATIONS}, _LAGS_CLAIM, (0.0, 0.1), seeds=1),
 }
 PRESET_ALIASES = {"fig15a": "kc", "fig15b": "gamma", "fig16a": "lambda", "fig16b": "inertia"}
 

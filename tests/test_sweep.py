@@ -88,7 +88,8 @@ def _study(*args):
 
 def test_presets_run_counts_and_per_controller_mapping():
     counts = {name: len(_study("--preset", name)[1]) for name in sweep.PRESETS}
-    assert counts == {"kc": 33, "gamma": 30, "lambda": 33, "inertia": 33}
+    assert counts == {"kc": 33, "gamma": 30, "lambda": 33, "inertia": 33, "montecarlo": 20,
+                      "montecarlo-hard": 10, "t-motor": 8, "t-thruster": 6}
     study, specs = _study("--preset", "fig15a", *[x for c in CONTROLLERS
                                                   for x in ("-c", c)])
     assert len(specs) == 132 and study.name == "kc-paper-rsiflc-cflc-smc-pid"
