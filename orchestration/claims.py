@@ -22,7 +22,8 @@ import numpy as np
 
 from auvmslib import factories, linear_analysis, tuning
 from auvmslib.control import TaskControlSettings
-from auvmslib.interface import (CONFIGURATIONS, INITIAL_ERROR, NOMINAL_SCENARIO, PAPER_NO_NOISE,
+from auvmslib.interface import (CONFIGURATIONS, CONTROLLER_COMPONENT, INITIAL_ERROR,
+                                NOMINAL_SCENARIO, PAPER_NO_NOISE,
                                 PAPER_SCENARIO, PAPER_ZERO_MEAN_NOISE, PID_TUNED,
                                 PLANT_COMPONENT, RANDOM_MODEL, column, label)
 from auvmslib.parameters import PlantParameters
@@ -65,7 +66,8 @@ def run_statistics(results, truth: PlantParameters = PlantParameters()) -> dict:
     sampling), control effort and command variation, the share of steps with an actuator at
     its limit (the limits of `truth`), the vehicle's surge and sway, the joint angles, the
     difference between the true and the measured error, convergence on the first
-    CONVERGENCE_WINDOW s, and the task inertia along the path (every 0.9 s)."""
+    CONVERGENCE_WINDOW s, the norm of the disturbance estimate (dist_est), and the task
+    inertia along the path (every 0.9 s)."""
     columns = as_columns(results)
     time = np.asarray(columns["time"], float)
     duration = float(time[-1] - time[0])
@@ -84,6 +86,8 @@ def run_statistics(results, truth: PlantParameters = PlantParameters()) -> dict:
     window = time <= time[0] + CONVERGENCE_WINDOW + 1e-9
     norm = true.norm[window]
     path_idx = PAPER_SAMPLING.indices(time)
+    estimate = np.hypot(*(np.asarray(columns[column(CONTROLLER_COMPONENT, f"dist_est_{a}")],
+                                     float) for a in ("x", "y")))
     inertia = [linear_analysis.task_inertia_eigenvalues(
         truth, (0.0, 0.0, plant["psi"][k], plant["q1"][k], plant["q2"][k])).tolist()
         for k in path_idx]
@@ -110,6 +114,8 @@ def run_statistics(results, truth: PlantParameters = PlantParameters()) -> dict:
                         if norm[0] > 0 else None,
                         "t_converged": _settling_time(time[window], norm, CONVERGED),
                         "norm_at_5s": float(np.interp(5.0, time, true.norm))},
+        "estimate": {"rms": float(np.sqrt(np.mean(estimate ** 2))),
+                     "max": float(estimate.max())},
         "path": {"time": time[path_idx].tolist(),
                  "task_inertia": inertia},
     }
@@ -141,11 +147,11 @@ def stability_limit(key: str, vary: Variation, low: float, high: float,
                     iterations: int = 9) -> float | None:
     """The value v in [low, high] at which the sampled loop of `key` at rest (controller and
     plant values vary(v)) becomes unstable, by bisection (in log for low > 0); None if it is
-    still stable at `high`. The loop must be stable at `low`."""
+    still stable at `high`, `low` if it is unstable already there (no stable range)."""
     def stable(value: float) -> bool:
         return sampled_poles(key, *vary(value))[0].real < 0
     if not stable(low):
-        raise ValueError(f"{label(key)}: the sampled loop is unstable already at {low:g}")
+        return low
     if stable(high):
         return None
     for _ in range(iterations):
@@ -211,7 +217,7 @@ def linear_study(truth: PlantParameters = PlantParameters()) -> dict:
                            "damping": min(linear_analysis.oscillatory_damping(p)
                                           for p in poles.values())}
     motor = {key: stability_limit(key, lambda t: (dict(PAPER_MODEL), {"T_motor": t}), 0.0, 1.0)
-             for key in ("rsiflc", "cflc", PID_TUNED)}
+             for key in ("rsiflc", "cflc", "pid", PID_TUNED)}
     coupling = [{"Lambda": lam, "Gamma": gamma,
                  "Kc": stability_limit("rsiflc", lambda v, lam=lam, gamma=gamma: (
                      {**PAPER_MODEL, "Lambda": lam, "Gamma": gamma, "Kc": v}, {}), 0.5, 400.0)}
@@ -348,10 +354,10 @@ class Evidence:
 
 
 def _m(value: float | None) -> str:
-    """A length in m with 2 significant digits, e.g. 0.0086 or 7.3e-4."""
+    """A length in m with 2 significant digits, e.g. 0.0086 or 0.00073."""
     if value is None or not math.isfinite(value):
         return "-"
-    return f"{value:.2g}" if value >= 1e-3 or value == 0 else f"{value:.1e}"
+    return f"{value:.2g}"
 
 
 def _g(value: float | None, digits: int = 3) -> str:
@@ -449,7 +455,7 @@ def _bias_floor(ev: Evidence):
               for s in ev.systems(PAPER_SCENARIO, ALL_SYSTEMS) if s != "pid"}
     ours = (f"(a) true-error norm RMS: " + ", ".join(f"{label(s)} {_m(v)}" for s, v in
                                                      others.items())
-            + f" m; bias floor 0.01 sqrt(2) = {_m(floor)} m")
+            + f" m; bias floor {ev.noise_mean:g} sqrt(2) = {_m(floor)} m")
     verdict = NOT if norm >= 0.9 * floor else PARTLY
     return ours, verdict, ("A biased position sensor cannot be corrected by feedback: a "
                            "controller that follows its measurement sits on the floor "
@@ -469,10 +475,11 @@ def _pid_max_error(ev: Evidence):
             + " / ".join(_g(v) for v in ev.analysis["task_inertia_rest_eigenvalues"])
             + f" kg; sampled loop grows at {_g(pid['sampled_rightmost']['0.8'][0])} 1/s")
     verdict = PARTLY if worst else NOT
+    paper_me = PAPER_TABLE_IV["pid"]["x"]["me"]
     return ours, verdict, (f"PID is {'the worst' if worst else 'not the worst'}, but with the "
                            "paper's gains it is linearly unstable on this plant and ends in a "
-                           f"drag-limited oscillation {me['pid'] / 0.0385:.0f} x larger than "
-                           "0.0385 m.")
+                           f"drag-limited oscillation {me['pid'] / paper_me:.0f} x larger than "
+                           f"{paper_me:g} m.")
 
 
 def _pid_gains(ev: Evidence):
@@ -718,13 +725,19 @@ def _stability(ev: Evidence):
         return _missing("the linear analysis")
     motor = ev.analysis["motor_lag_limits"]
     ours = "joint-motor-lag limit at rest: " + ", ".join(
-        f"{label(s)} {_g(v, 2) if v is not None else '> 1'} s" for s, v in motor.items())
-    smallest = min((s for s in motor if motor[s] is not None), key=lambda s: motor[s])
+        f"{label(s)} {lag_text(v)}" for s, v in motor.items())
+    smallest = min((s for s in motor if motor[s]), key=lambda s: motor[s])
     verdict = NOT if smallest == "rsiflc" else PARTLY
     return ours, verdict, ("The Lyapunov argument leaves out the actuator and sensor dynamics; "
                            "with them the RSIFLC has the smallest lag margin of the stable "
                            "linearizable controllers." if verdict == NOT else
                            "With the actuator lags, the RSIFLC's margin is not the smallest.")
+
+
+def lag_text(limit: float | None) -> str:
+    """A joint-motor-lag limit: '0.086 s', 'unstable at any lag' (0), '> 1 s' (None)."""
+    return "> 1 s" if limit is None else "unstable at any lag" if limit == 0 else \
+        f"{_g(limit, 2)} s"
 
 
 def _coupling(ev: Evidence):

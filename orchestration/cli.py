@@ -106,7 +106,8 @@ def make_parser() -> argparse.ArgumentParser:
                             "noise, 80%% model; Section V-C), 'nominal' or a condition of "
                             "orchestration/conditions.py" + (
                                 " (repeatable; default: the conditions of the paper's claims, "
-                                f"{', '.join(DEFAULT_CONDITIONS)})" if several_scenarios
+                                f"{', '.join(DEFAULT_CONDITIONS)}; with --ssp: paper)"
+                                if several_scenarios
                                 else " (default: paper)"))
         p.add_argument("--stop-time", type=_positive, help="simulated seconds (default: the "
                        "SSP's DefaultExperiment, 180 s)")
@@ -155,7 +156,10 @@ def make_parser() -> argparse.ArgumentParser:
 
 def command_run(args) -> int:
     systems = runs.named_systems(args.controller, args.ssp)
-    scenarios = list(dict.fromkeys(args.scenario or DEFAULT_CONDITIONS))
+    # The conditions are the project's parameter sets; a user's system runs 'paper' unless
+    # told otherwise.
+    default = [PAPER_SCENARIO] if args.ssp else DEFAULT_CONDITIONS
+    scenarios = list(dict.fromkeys(args.scenario or default))
     options = ScenarioOptions(args.initial_error, args.model_seed, args.random_estimates)
     if len(scenarios) == 1:
         output = args.output or RESULTS_DIR / scenarios[0]

@@ -11,6 +11,7 @@ visible; the metrics never see this.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -18,7 +19,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
-from matplotlib.ticker import FuncFormatter, NullFormatter
+from matplotlib.ticker import FuncFormatter
 
 from auvmslib.interface import PLANT_COMPONENT, colour, column, label
 
@@ -209,12 +210,23 @@ def write_figures(results_by_controller: ResultsByController, out_dir: Path) -> 
 
 
 # -- the figures of the conditions report (orchestration/report.py) --------------------------
-def _log_axis_plain(ax) -> None:
-    """A log y axis with plain tick labels (0.001, not 10^-3)."""
+MINOR_LABEL_DECADES = 3.5
+
+
+def log_axis_plain(ax) -> None:
+    """A log y axis with plain tick labels (0.001, not 10^-3); the minor ticks at 2 and 5 x a
+    power of ten are labelled too while the axis spans at most MINOR_LABEL_DECADES decades
+    (more would overlap)."""
     ax.set_yscale("log")
-    plain = FuncFormatter(lambda value, _: f"{value:g}")
-    ax.yaxis.set_major_formatter(plain)
-    ax.yaxis.set_minor_formatter(NullFormatter())
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+
+    def minor(value: float, _) -> str:
+        low, high = ax.get_ylim()
+        if low <= 0 or math.log10(high / low) > MINOR_LABEL_DECADES:
+            return ""
+        mantissa = round(value / 10 ** math.floor(math.log10(value) + 1e-9), 6)
+        return f"{value:g}" if mantissa in (2.0, 5.0) else ""
+    ax.yaxis.set_minor_formatter(FuncFormatter(minor))
 
 
 def fig_conditions(statistics: Mapping[str, Mapping[str, Mapping]], titles: Mapping[str, str],
@@ -243,8 +255,8 @@ def fig_conditions(statistics: Mapping[str, Mapping[str, Mapping]], titles: Mapp
                         label="paper's Table IV" if i == 0 else None)
         if kind == "true":
             ax.axhline(floor, color="grey", linestyle="--", linewidth=1.0,
-                       label=f"bias floor 0.01 sqrt(2) = {floor:.4f} m")
-        _log_axis_plain(ax)
+                       label=f"bias floor {floor / 2 ** 0.5:g} sqrt(2) = {floor:.4f} m")
+        log_axis_plain(ax)
         ax.set_ylabel(f"RMS of ||e|| (m), {kind} end effector")
         ax.grid(True, axis="y", which="both", alpha=0.3)
     axes[0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
@@ -267,7 +279,7 @@ def fig_task_inertia(time: Sequence[float], eigenvalues: Sequence[Sequence[float
     for key, limit in limits.items():
         ax.axhline(limit, color=colour(key), linewidth=1.5,
                    label=f"{label(key)}: KP KD / KI = {limit:.3g} kg")
-    _log_axis_plain(ax)
+    log_axis_plain(ax)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("kg")
     ax.set_title(f"PID stability along the path ({run_label}): stable iff the task inertia "
@@ -329,7 +341,7 @@ def fig_convergence(results_by_controller: ResultsByController, window: float,
     _plot_series(ax, results_by_controller, norm, "||e|| (m)", legend=False)
     ax.axhline(converged, color="grey", linestyle="--", linewidth=1.0,
                label=f"{converged * 1000:g} mm")
-    _log_axis_plain(ax)
+    log_axis_plain(ax)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     return figure
 
@@ -361,7 +373,7 @@ def fig_monte_carlo(values: Mapping[str, Mapping[str, Sequence[float]]],
         if controller in reference:
             ax.plot(i, reference[controller], "D", color="k", markerfacecolor="none",
                     markersize=7, label="uniform 80 % model (b)" if i == 0 else None)
-    _log_axis_plain(ax)
+    log_axis_plain(ax)
     ax.set_xticks(range(len(controllers)), [label(c) for c in controllers])
     ax.set_ylabel(metric_label)
     ax.set_title("Random model errors: every model seed (dots), median (bar)",
@@ -385,13 +397,18 @@ def fig_lag_sweeps(curves: Mapping[str, Mapping[str, tuple[Sequence[float], Sequ
             ax.plot(x, y, "o-", color=colour(controller), label=label(controller),
                     markersize=4)
         for controller, limit in linear_limits.get(lag, {}).items():
-            if limit is not None and limit <= max(max(x) for x, _ in lines.values()):
+            if limit and limit <= max(max(x) for x, _ in lines.values()):  # 0: no range
                 ax.axvline(limit, color=colour(controller), linestyle="--", linewidth=1.0)
         ax.set_xlabel(f"{lag} (s)")
         ax.grid(True, which="both", alpha=0.3)
-    _log_axis_plain(axes[0])
+    log_axis_plain(axes[0])
     axes[0].set_ylabel(metric_label)
-    axes[-1].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    handles = {}
+    for ax in axes:   # every controller once, whichever panel it is in
+        for handle, text in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(text, handle)
+    axes[-1].legend(handles.values(), handles.keys(), loc="upper left",
+                    bbox_to_anchor=(1.01, 1.0), fontsize="small")
     figure.suptitle("Where each controller's range ends: the actuator lags (dashed: linear "
                     "stability limit at rest)", fontsize="medium")
     return figure

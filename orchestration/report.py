@@ -25,17 +25,20 @@ import numpy as np
 
 from auvmslib.interface import (INITIAL_ERROR, PAPER_NO_NOISE, PAPER_SCENARIO, PID_TUNED,
                                 label)
+from auvmslib.controllers import RsiflcSettings
+from auvmslib.parameters import PlantParameters
 
 from orchestration.atomic import write_text_atomic
 from orchestration.claims import (CONVERGED, CONVERGENCE_WINDOW, NOT, NOT_TESTED, PARTLY,
                                   RANGE_END_RATIO, REPRODUCED, STUDIES, STUDY_METRIC,
-                                  Evidence, StudyResults, claims, range_end)
+                                  Evidence, StudyResults, claims, lag_text, range_end)
 from orchestration.conditions import ESTIMATE_BOUND, INITIAL_ERROR_SIZE, condition, short_name
 from orchestration.figures import (fig_conditions, fig_convergence, fig_lag_sweeps,
                                    fig_monte_carlo, fig_pid_poles, fig_task_inertia)
 from orchestration.metrics import (AXES, ERROR_KINDS, PAPER_SAMPLING, PAPER_TABLE_IV,
                                    STATISTIC_LABELS, STATISTICS, TABLE_IV_CONTROLLERS,
                                    paper_order, paper_table_iv_row, table_iv_row)
+from orchestration.paths import PROJECT_ROOT
 
 TABLE_IV_COLUMNS = tuple(f"{axis} {STATISTIC_LABELS[stat]}" for axis in AXES
                          for stat in STATISTICS)
@@ -311,6 +314,8 @@ def write_report(metrics_by_controller: Mapping[str, Mapping], out_dir: Path,
 FIGURE_CONDITIONS = (PAPER_SCENARIO, PAPER_NO_NOISE)
 KEPT_CONDITIONS = FIGURE_CONDITIONS + (INITIAL_ERROR,)
 STATISTICS_FILE = "conditions.json"
+LIMITS = PlantParameters()  # the plant's lags and actuator limits (run_statistics's too)
+RSIFLC = RsiflcSettings()   # the paper's gains
 PAPER_NORM_RMS = {c: math.hypot(PAPER_TABLE_IV[c]["x"]["rms"], PAPER_TABLE_IV[c]["y"]["rms"])
                   for c in PAPER_TABLE_IV}
 
@@ -484,7 +489,8 @@ def _floor_section(document: Document, statistics, noise_mean: float, noise_std:
                    f"x RMS {_fmt(rs['metrics']['samplings'][PAPER_SAMPLING.key]['measured']['x']['rms'])} m), "
                    f"so its true error ({_fmt(rs['metrics']['samplings'][PAPER_SAMPLING.key]['true']['x']['rms'])} m) "
                    "is the true-minus-measured difference "
-                   f"({_fmt(rs['true_minus_measured']['x_rms'])} m): the 0.01 s sensor lag "
+                   f"({_fmt(rs['true_minus_measured']['x_rms'])} m): the {LIMITS.T_sensor:g} s "
+                   "sensor lag "
                    "(chosen here; the paper gives none) times the path's speed.")
 
 
@@ -545,7 +551,8 @@ def _pid_section(document: Document, statistics, analysis, folder: Path) -> None
                    f"{_fmt(samples['x']['rms'])} / {_fmt(samples['y']['rms'])} m RMS and "
                    f"{_fmt(samples['x']['me'])} / {_fmt(samples['y']['me'])} m ME (x / y), "
                    f"with q2 between {a['joints']['q2_min_deg']:.0f} and "
-                   f"{a['joints']['q2_max_deg']:.0f} deg; the paper reports 0.0385 m ME. "
+                   f"{a['joints']['q2_max_deg']:.0f} deg; the paper reports "
+                   f"{PAPER_TABLE_IV['pid']['x']['me']:g} m ME. "
                    "tests/test_linear_analysis.py checks the linear prediction against a "
                    "closed-loop run.")
     document.p(f"**The tuned PID** (a second PID row; the paper's gains stay the `pid` row): "
@@ -558,7 +565,8 @@ def _pid_section(document: Document, statistics, analysis, folder: Path) -> None
                "number for which the sampled loop with the plant's lags keeps every mode's "
                f"damping ratio at least {analysis['tuned_pid_min_damping']:g} "
                f"(`auvmslib/tuning.py`): KP = {_fmt(g1['KP'])} N/m, KI = {_fmt(g1['KI'])} "
-               f"N/(m.s), KD = {_fmt(g1['KD'])} N.s/m. The RSIFLC's bandwidth (Lambda = 5 1/s) "
+               f"N/(m.s), KD = {_fmt(g1['KD'])} N.s/m. The RSIFLC's bandwidth (Lambda = "
+               f"{RSIFLC.Lambda:g} 1/s) "
                "is out of reach for a PID here:")
     document.table(("pole p (1/s)", "KP, KI, KD", "rightmost pole, sampled (1/s)",
                     "smallest damping ratio"),
@@ -580,7 +588,8 @@ def _save(figure, path: Path) -> Path:
 def _lags_section(document: Document, analysis, studies, folder: Path) -> None:
     document.h(2, "Lag-limited ranges")
     document.p("The paper gives no actuator or sensor dynamics; we chose first-order lags of "
-               "0.1 s (thrusters), 0.05 s (joint motors) and 0.01 s (sensors) "
+               f"{LIMITS.T_thruster:g} s (thrusters), {LIMITS.T_motor:g} s (joint motors) and "
+               f"{LIMITS.T_sensor:g} s (sensors) "
                "(docs/parameters.md). The RSIFLC's robustness ranges end where its velocity "
                "loop outruns the joint-motor lag. Linear stability limits of the sampled loop "
                "at the rest-pose set point (80 % model; `orchestration/claims.py`, "
@@ -595,8 +604,8 @@ def _lags_section(document: Document, analysis, studies, folder: Path) -> None:
                     ("no lags", *(_fmt(limits["no_lags"][k]) for k, _ in names), "")])
     motor = analysis["motor_lag_limits"]
     document.p("Joint-motor lag at which the loop at rest turns unstable: " + ", ".join(
-        f"{label(k)} {_fmt(v, 2) if v is not None else '> 1'} s" for k, v in motor.items())
-        + " (the SMC's sign() cannot be linearized; the paper-gain PID is unstable at any lag). "
+        f"{label(k)} {lag_text(v)}" for k, v in motor.items())
+        + " (the SMC's sign() cannot be linearized). "
         "The Kc limit also depends on the other gains (\"no strong relations\", Sec. V-C): "
         + ", ".join(f"Kc < {_fmt(r['Kc'], 2)} at Lambda {r['Lambda']:g}, Gamma {r['Gamma']:g}"
                     for r in analysis["gain_coupling"]) + ".")
@@ -606,24 +615,36 @@ def _lags_section(document: Document, analysis, studies, folder: Path) -> None:
             continue
         res = studies[study]
         curves[lag] = {s: res.curve(s) for s in res.values}
-        for s, (x, y) in curves[lag].items():
+        for s in paper_order(curves[lag]):
+            x, y = curves[lag][s]
             end = range_end(x, y)
-            linear = motor.get(s) if lag == "T_motor" else None
+            linear = motor.get(s, "-") if lag == "T_motor" else "-"
+            ends_at = [v for v in (end, linear) if isinstance(v, float)]
             ends.append((lag, label(s), _fmt(y[0]), _fmt(end) if end is not None else
-                         f"> {x[-1]:g}", _fmt(linear, 2) if lag == "T_motor" and s in motor
-                         else "-"))
+                         f"not up to {x[-1]:g}", lag_text(linear) if linear != "-" else "-",
+                         "no range (unstable at rest)" if ends_at and min(ends_at) == 0 else
+                         f"{_fmt(min(ends_at), 2)} s" if ends_at else f"beyond {x[-1]:g} s"))
     if curves:
         document.p(f"The sweeps ({STUDY_METRIC}, condition (b)): the range ends where the path "
                    f"error exceeds {RANGE_END_RATIO:g} x its value at zero lag; the linear limit "
                    "at rest is the other end (a loop unstable at rest can look fine on a "
                    "moving path).")
         document.table(("lag", "controller", "error norm RMS at zero lag (m)",
-                        "path error doubled at (s)", "linear limit at rest (s)"), ends)
+                        "path error doubled at (s)", "linear limit at rest",
+                        "the range ends at"), ends)
         figure = fig_lag_sweeps(curves, {"T_motor": motor}, "RMS of ||e|| (m), (b)")
         document.figure(_save(figure, folder / "fig_lag_ranges.png"),
                         "The lag sweeps (dashed: linear limit at rest)")
     else:
         document.p("The lag sweeps have not been run; see \"Robustness studies\".")
+
+
+def _shown(path: Path) -> Path:
+    """`path` relative to the project (as the commands run from it), if it is inside."""
+    try:
+        return Path(path).resolve().relative_to(PROJECT_ROOT)
+    except ValueError:
+        return Path(path)
 
 
 def _studies_section(document: Document, statistics, studies, sweeps_dir: Path,
@@ -633,7 +654,7 @@ def _studies_section(document: Document, statistics, studies, sweeps_dir: Path,
                "in conditions without sensor noise ((b), or the random model's plant), so that "
                "the bias floor does not flatten the curves by construction (Figs. 15-16 of the "
                "paper are under the noise). They are not part of this run; the report reads "
-               f"their results from `{sweeps_dir}` when they exist. Metric: {STUDY_METRIC}.")
+               f"their results from `{_shown(sweeps_dir)}` when they exist. Metric: {STUDY_METRIC}.")
     rows = []
     for name, study in STUDIES.items():
         res = studies.get(name)
@@ -685,8 +706,8 @@ def _effort_section(document: Document, statistics) -> None:
     document.p("||tau|| = norm of the four thrust and two torque commands (Fig. 9); command "
                "variation = sum over the commands of sum |u(k+1) - u(k)| per second, a "
                "measure of chattering; at a limit = share of steps with a command at its "
-               "limit (50 N, 10 N.m); du/dt, dv/dt = RMS of the vehicle's surge and sway "
-               "accelerations (Fig. 11).")
+               f"limit ({LIMITS.thrust_max:g} N, {LIMITS.torque_max:g} N.m); du/dt, dv/dt = "
+               "RMS of the vehicle's surge and sway accelerations (Fig. 11).")
     rows = []
     for name in (PAPER_SCENARIO, PAPER_NO_NOISE):
         for system in paper_order(statistics.get(name, {})):
@@ -727,23 +748,27 @@ def _convergence_section(document: Document, statistics, kept, folder: Path) -> 
                         "Convergence from the initial error, condition (e)")
 
 
-def _gaps_section(document: Document) -> None:
+def _gaps_section(document: Document, statistics) -> None:
+    estimate = statistics.get(PAPER_NO_NOISE, {}).get("rsiflc", {}).get("estimate")
     document.h(2, "What the paper states and this project now models")
     document.items([
         "**Random initial estimates** (Sec. V-B: \"random values were assigned to the "
         "estimated system disturbance vectors\"): the RSIFLC's parameters `upsilon0_x`, "
         "`upsilon0_y` (N, default 0) set the estimator's initial state; `run "
-        f"--random-estimates SEED` draws them uniform in +-{ESTIMATE_BOUND:g} N (about 3 x the "
-        "lumped disturbance the estimator converges to on this path), each from its own "
-        "seeded stream (`orchestration/conditions.py`).",
+        f"--random-estimates SEED` draws them uniform in +-{ESTIMATE_BOUND:g} N, each from "
+        "its own seeded stream (`orchestration/conditions.py`)" + (
+            f"; the estimate the RSIFLC converges to on the path in (b) is "
+            f"{_fmt(estimate['rms'], 2)} N RMS, at most {_fmt(estimate['max'], 2)} N"
+            if estimate else "") + ".",
         "**Surge and sway velocities in Fig. 11**: Fig. 11 has six panels, x, y, psi, u, v, "
         "r.",
         "**An initial end-effector error**: the condition `initial_error` and the option "
         "`run --initial-error EX,EY`.",
         "**Lambda = chi/2 in eq. 24**: chi = 1 is the switching line's slope on the "
         "normalized inputs; the physical slope of the augmented line is 2 Lambda, so the "
-        "implementation (chi = 1, Lambda = 5, k1 = 1 s/m) is the reading Lambda = chi_phys / 2 "
-        "with the position normalized by E = 1 / (2 Lambda k1) = 0.1 m "
+        f"implementation (chi = {RSIFLC.chi:g}, Lambda = {RSIFLC.Lambda:g}, k1 = "
+        f"{RSIFLC.k1:g} s/m) is the reading Lambda = chi_phys / 2 with the position "
+        f"normalized by E = 1 / (2 Lambda k1) = {1 / (2 * RSIFLC.Lambda * RSIFLC.k1):g} m "
         "(fmus/controller/Rsiflc/README.md, docs/paper.md).",
         "**Random model errors**: the condition `random_model` and `run --model-seed N`.",
     ])
@@ -776,8 +801,8 @@ def conditions_document(statistics, kept, analysis, studies, folder: Path,
                                          {c: f"{short_name(c)}\n{c}".strip() for c in statistics},
                                          PAPER_NORM_RMS, math.sqrt(2.0) * noise_mean),
                           folder / "fig_conditions.png"),
-                    "Error norm RMS per condition and controller (the paper's Table IV: bars "
-                    "of black marks)")
+                    "Error norm RMS per condition and controller; black marks: the paper's "
+                    "Table IV (the norm of its x and y RMS), the same in every group")
     _side_by_side(document, statistics)
     _floor_section(document, statistics, noise_mean, noise_std)
     _pid_section(document, statistics, analysis, folder)
@@ -790,13 +815,14 @@ def conditions_document(statistics, kept, analysis, studies, folder: Path,
         if name in statistics:
             for figure in sorted((folder / name).glob("fig*.png")):
                 document.figure(figure, f"{short_name(name)} `{name}`: {figure.stem}")
-    _gaps_section(document)
+    _gaps_section(document, statistics)
     document.h(2, "Files and how to regenerate")
     document.items([
         "`<condition>/`: per condition, metrics.json, table_iv.md, table_iv.csv (every "
-        "sampling), report.md and .html; for " + ", ".join(f"`{c}`" for c in FIGURE_CONDITIONS)
-        + " also one CSV per controller (every output at every step) and Figs. 9-14; `run -s "
-        "NAME` writes them for any one condition.",
+        "sampling), report.md and .html; for " + ", ".join(f"`{c}`" for c in KEPT_CONDITIONS)
+        + " also one CSV per controller (every output at every step), and Figs. 9-14 for "
+        + ", ".join(f"`{c}`" for c in FIGURE_CONDITIONS) + "; `run -s NAME` writes them for "
+        "any one condition.",
         f"`{STATISTICS_FILE}`: every number of this report (per condition and controller, "
         "and the linear analysis).",
         "`python3 orchestration/run.py` regenerates this folder; `-s NAME` (repeatable) runs "

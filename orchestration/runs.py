@@ -133,7 +133,8 @@ def compare_conditions(systems: dict[str, Path], scenarios, parameters: dict, st
     """Run every system in every scenario (parameter set; for its condition's run length
     unless `stop_time` is given) and write into `output` (replaced atomically) one folder per
     scenario (metrics.json, table_iv.md and .csv, report.md and .html; the CSV of every run
-    and Figs. 9-14 for report.FIGURE_CONDITIONS) and the report of the conditions side by
+    for report.KEPT_CONDITIONS, Figs. 9-14 for FIGURE_CONDITIONS) and the report of the
+    conditions side by
     side (report.md, report.html, conditions.json, its figures); returns the path of
     report.md."""
     started = time.perf_counter()
@@ -151,7 +152,7 @@ def compare_conditions(systems: dict[str, Path], scenarios, parameters: dict, st
             futures = {(scenario, name): pool.submit(
                 _simulate_to_csv, systems[name], scenario, overrides[scenario, name],
                 stop_time or condition(scenario).stop_time, step,
-                folder / scenario / f"{name}.csv" if scenario in FIGURE_CONDITIONS else None)
+                folder / scenario / f"{name}.csv" if scenario in KEPT_CONDITIONS else None)
                 for scenario, name in pairs}
             for (scenario, name), future in futures.items():
                 result = future.result()

@@ -531,7 +531,9 @@ def _check_timing(stop: float, step: float) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The sweep command's own options (the common ones come from orchestration.cli)."""
     parser.add_argument("--preset", help="a paper figure: kc (Fig. 15a), gamma (15b), "
-                        "lambda (16a), inertia (16b); RSIFLC unless -c says otherwise")
+                        "lambda (16a), inertia (16b); or a study of the claims: montecarlo, "
+                        "montecarlo-hard (random model errors), t-motor, t-thruster (lags); "
+                        "RSIFLC unless -c says otherwise")
     parser.add_argument("--param", action="append", metavar="COMPONENT.VARIABLE=VALUES",
                         help="sweep a parameter (repeatable: Cartesian product); VALUES is "
                              "a,b,c or lin:START:STOP:COUNT or log:START:STOP:COUNT")

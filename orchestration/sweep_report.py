@@ -18,12 +18,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter
 
 from auvmslib.interface import colour, label
 
 from orchestration.atomic import write_atomic, write_text_atomic
-from orchestration.figures import DPI
+from orchestration.figures import DPI, log_axis_plain
 from orchestration.metrics import METRIC_COLUMNS
 from orchestration.sweep_exec import STATUS_FAILED, STATUS_OK
 
@@ -133,10 +132,7 @@ def figure(study, entries, metric: str) -> Figure:
     if xa.log:
         ax.set_xscale("log")
     if positive and max(positive) / min(positive) > 20:
-        ax.set_yscale("log")
-        plain = FuncFormatter(lambda value, _: f"{value:g}")
-        ax.yaxis.set_major_formatter(plain)
-        ax.yaxis.set_minor_formatter(plain)
+        log_axis_plain(ax)
     ax.set_xlabel(xa.label)
     ax.set_ylabel(METRIC_LABELS.get(metric, metric))
     ax.grid(True, which="both", alpha=0.3)

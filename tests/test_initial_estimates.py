@@ -13,18 +13,9 @@ from auvmslib.control import TaskControlSettings, TaskSpaceController
 from auvmslib.controllers import RsiflcLaw, RsiflcSettings, TaskController
 from auvmslib.parameters import PlantParameters
 
-import native_model
 from native_model import same_float
 from orchestration.conditions import random_initial_estimates
-
-
-@pytest.fixture(scope="module")
-def native(tmp_path_factory) -> native_model.NativeModel:
-    try:
-        library = native_model.build_model_library(tmp_path_factory.mktemp("native-model"))
-    except native_model.CompilerMissing as error:
-        pytest.skip(str(error))
-    return native_model.NativeModel(library)
+from test_native_model import native  # noqa: F401  (the fixture: the C model library)
 
 
 def test_the_estimate_starts_at_upsilon0():

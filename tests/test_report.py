@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from closed_loop_results import closed_loop_results
-from orchestration import claims, report
+from orchestration import claims, conditions, report
 from orchestration.claims import (NOT, NOT_TESTED, PARTLY, REPRODUCED, Evidence, StudyResults,
                                   flat_up_to, range_end, run_statistics)
 from orchestration.paths import PROJECT_ROOT
@@ -160,7 +160,8 @@ def test_run_writes_the_conditions_side_by_side_with_the_claims(tmp_path):
     result = subprocess.run(
         [sys.executable, str(PROJECT_ROOT / "orchestration" / "run.py"), "-c", "rsiflc",
          "-c", "pid_tuned", "-s", "paper", "-s", "initial_error", "--stop-time", "2",
-         "-o", str(out), "-q"], capture_output=True, text=True, env=env, timeout=900)
+         "--random-estimates", "3", "-o", str(out), "-q"], capture_output=True, text=True,
+        env=env, timeout=900)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == str(out / "report.md")
     names = {p.name for p in out.iterdir()}
@@ -174,12 +175,33 @@ def test_run_writes_the_conditions_side_by_side_with_the_claims(tmp_path):
     markdown = (out / "report.md").read_text()
     assert "| # | claim | where | ours | verdict | reason |" in markdown
     assert "### (e) initial end-effector error, no noise (`initial_error`, 2 s)" in markdown
-    # the runs' CSVs for the figure conditions only
-    assert not (out / "initial_error" / "rsiflc.csv").exists()
+    # the runs' CSVs for the conditions the report draws on only
+    assert (out / "initial_error" / "rsiflc.csv").exists()
     page = (out / "report.html").read_text()
     pictures = [f for f in markdown.split("](") if f.split(")")[0].endswith(".png")]
     assert page.count("data:image/png;base64,") == len(pictures) > 5
     assert "<img" in page and 'src="fig' not in page
+    # the random initial estimates reach the RSIFLC only (the PID has no estimator)
+    assert data["overrides"]["paper/rsiflc"]["controller.upsilon0_x"] == \
+        conditions.random_initial_estimates(3)["controller.upsilon0_x"]
+    assert "controller.upsilon0_x" not in data["overrides"]["paper/pid_tuned"]
+    assert "random initial estimates" in markdown
     # initial error: the end effector starts 0.05 m off in x and y
     assert data["conditions"]["initial_error"]["systems"]["rsiflc"]["convergence"]["e0"] == \
         pytest.approx(0.05 * 2 ** 0.5, rel=1e-9)
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--initial-error", "0.1"], "'0.1' is not EX,EY"),
+    (["--initial-error", "0.1,nan"], "'0.1,nan' is not EX,EY"),
+    (["--model-seed", "-2"], "'-2' is not a whole number >= 0"),
+    (["-s", "paper", "-s", "windy"], "invalid choice: 'windy'"),
+])
+def test_bad_scenario_options_stop_with_one_line(tmp_path, args, fragment):
+    env = dict(os.environ, AUVMS_USE_CURRENT_PYTHON="1")
+    result = subprocess.run([sys.executable, str(PROJECT_ROOT / "orchestration" / "run.py"),
+                             *args, "-o", str(tmp_path / "out"), "-q"], capture_output=True,
+                            text=True, env=env, timeout=300)
+    lines = [line for line in result.stderr.splitlines() if not line.startswith("[")]
+    assert result.returncode == 2 and len(lines) == 1 and fragment in lines[0], result.stderr
+    assert not (tmp_path / "out").exists()
