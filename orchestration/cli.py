@@ -18,7 +18,8 @@ import os
 import sys
 from pathlib import Path
 
-from auvmslib.interface import CONFIGURATIONS, NOMINAL_SCENARIO, PAPER_SCENARIO, PARAMETER_SETS
+from auvmslib.interface import (CONFIGURATIONS, PAPER_PARAMETER_SETS, PAPER_SCENARIO,
+                                PARAMETER_SETS)
 
 from orchestration import runs, sweep, sweep_exec, sweep_report
 from orchestration.build import build_all
@@ -29,7 +30,8 @@ from orchestration.paths import REFERENCE_DIR, RESULTS_DIR
 # The systems' parameter sets, the default (the paper's scenario) first.
 SCENARIOS = (PAPER_SCENARIO, *(s for s in PARAMETER_SETS if s != PAPER_SCENARIO))
 # The sets regress checks by default (the references of regression/).
-REGRESSION_SCENARIOS = (PAPER_SCENARIO, NOMINAL_SCENARIO)
+REGRESSION_SCENARIOS = (PAPER_SCENARIO,
+                        *(s for s in PAPER_PARAMETER_SETS if s != PAPER_SCENARIO))
 # Where `run` writes the conditions side by side (several -s, or none).
 CONDITIONS_RESULTS = "report"
 

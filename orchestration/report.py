@@ -576,8 +576,13 @@ def _pid_section(document: Document, statistics, analysis, folder: Path) -> None
 
 
 def _complex_text(value) -> str:
+    """A pole: '-0.92 +- 1.73j', or '-0.77 (double)' for a pair split by rounding only."""
     real, imag = value
-    return f"{real:+.3g}" + (f" +- {abs(imag):.3g}j" if abs(imag) > 1e-6 else "")
+    if abs(imag) <= 1e-6:
+        return f"{real:+.3g}"
+    if abs(imag) < 1e-3 * abs(real):
+        return f"{real:+.3g} (double)"
+    return f"{real:+.3g} +- {abs(imag):.3g}j"
 
 
 def _save(figure, path: Path) -> Path:

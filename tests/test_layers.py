@@ -35,9 +35,11 @@ LAYERS = {
     "orchestration.ssp": 11, "orchestration.ssp.format": 11, "orchestration.ssp.results": 11,
     "orchestration.ssp.reader": 12,
     "orchestration.ssp.master": 13, "orchestration.ssp.builder": 13,
-    "orchestration.build": 14, "orchestration.native_codegen": 14,
+    "orchestration.native_codegen": 14, "orchestration.native_build": 14,
+    "orchestration.build": 14,
     "orchestration.metrics": 15, "orchestration.conditions": 15,
-    "orchestration.claims": 16, "orchestration.figures": 16, "orchestration.report": 16, "orchestration.regression": 16,
+    "orchestration.claims": 16, "orchestration.figures": 16, "orchestration.report": 16,
+    "orchestration.regression": 16,
     "orchestration.in_process": 16,
     "orchestration.runs": 17, "orchestration.sweep": 17, "orchestration.reference": 17,
     "orchestration.sweep_exec": 18,
@@ -48,7 +50,9 @@ LAYERS = {
 }
 CLI, CLI_ENTRY = "orchestration.cli", "orchestration.run"
 # Third-party modules a function may import, and why it must wait.
-DEFERRED = {"distributed": "2 s and 30 MB to import, needed only for a sweep on a cluster"}
+DEFERRED = {"distributed": "2 s and 30 MB to import, needed only for a sweep on a cluster",
+            "numpy": "the model library's conveniences returning arrays (analysis, tests) "
+                     "import it; the FMUs run without it (tests/test_fmu_portability.py)"}
 
 
 def module_files() -> dict[str, Path]:

@@ -15,6 +15,7 @@ from orchestration.conditions import HARD_SPREADS, random_model_overrides
 from orchestration.in_process import closed_loop_objects
 from orchestration.paths import ssp_path
 from orchestration.runs import simulate_system
+from orchestration.ssp.format import ssd_for_parameter_set
 from orchestration.ssp.reader import SspSystem
 
 TUNED = dict(CONFIGURATIONS[PID_TUNED].parameters)
@@ -23,14 +24,20 @@ TUNED = dict(CONFIGURATIONS[PID_TUNED].parameters)
 def test_the_tuned_pid_is_the_pid_fmu_with_its_gains_in_every_parameter_set():
     assert CONFIGURATIONS[PID_TUNED].controller is CONFIGURATIONS["pid"].controller
     assert label(PID_TUNED) == "PID (tuned)" and TUNED == tuned_pid_gains()
-    with SspSystem(ssp_path(PID_TUNED)) as tuned, SspSystem(ssp_path("pid")) as paper:
-        assert tuned.components["controller"].model_name == "PidController"
-        for name in PARAMETER_SETS:
+    for name in PARAMETER_SETS:
+        with SspSystem(*_binding(PID_TUNED, name)) as tuned, \
+                SspSystem(*_binding("pid", name)) as paper:
+            assert tuned.components["controller"].model_name == "PidController"
             values = tuned.parameter_values(name)
             assert {k: values[f"controller.{k}"] for k in TUNED} == TUNED
             assert "controller.KP" not in paper.parameter_values(name)   # the paper's gains
             assert values["controller.model_scale"] == \
                 paper.parameter_values(name)["controller.model_scale"]
+
+
+def _binding(system: str, parameter_set: str) -> tuple:
+    """(archive, the description in it that binds `parameter_set`) of a project system."""
+    return ssp_path(system), ssd_for_parameter_set(ssp_path(system), parameter_set)
 
 
 def test_the_tuned_pid_system_runs_what_the_model_library_computes():

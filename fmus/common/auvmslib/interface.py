@@ -151,8 +151,9 @@ CONNECTIONS: tuple[tuple[str, str, str, str], ...] = (
     *[(PLANT_COMPONENT, s.name, CONTROLLER_COMPONENT, s.name) for s in PLANT_MEASURED],
     *[(CONTROLLER_COMPONENT, s.name, PLANT_COMPONENT, s.name) for s in PLANT_INPUTS])
 # The systems' parameter sets (ssp/parameter_sets/<component>.<set>.ssv): none of the
-# paper's disturbances, and the paper's Section V-C scenario. An archive binds them in this
-# order; the first is the default set (libcosim applies each component's first binding).
+# paper's disturbances, and the paper's Section V-C scenario. An archive holds <set>.ssd for
+# each, binding that set only; its SystemStructure.ssd binds the default set, the scenario
+# users run (orchestration/ssp/builder.py).
 # Then the conditions that judge the paper's claims (orchestration/conditions.py, which
 # writes their files from the paper's): its uncertainties without sensor noise; its noise
 # without the bias (zero mean, same std); every model coefficient off by its own seeded
@@ -163,6 +164,10 @@ PAPER_NO_NOISE, PAPER_ZERO_MEAN_NOISE = "paper_no_noise", "paper_zero_mean_noise
 RANDOM_MODEL, INITIAL_ERROR = "random_model", "initial_error"
 PARAMETER_SETS = (NOMINAL_SCENARIO, PAPER_SCENARIO, PAPER_NO_NOISE, PAPER_ZERO_MEAN_NOISE,
                   RANDOM_MODEL, INITIAL_ERROR)
+# The sets the paper states; the others differ from `paper` in values only, so the regression
+# references and the tests of other engines use these two.
+PAPER_PARAMETER_SETS = (NOMINAL_SCENARIO, PAPER_SCENARIO)
+DEFAULT_PARAMETER_SET = PAPER_SCENARIO
 
 
 def system_components(system: str) -> tuple[Component, ...]:
@@ -196,8 +201,8 @@ REQUIREMENTS = (FINITE, POSITIVE, NONNEGATIVE)
 class VariableSpec:
     """One variable of an FMU. `start` is the value it has before the host sets it (for an
     output: before the FMU first computes it; FMI 2.0 declares no start for outputs), `unit`
-    is "" for none, `requirement` what a value set must meet (auvmslib.parameters; only
-    Reals are checked)."""
+    is "" for none, `requirement` what a Real set must meet (auvmslib.parameters), `minimum`
+    and `maximum` the range of an Integer (None: the whole fmi2Integer range)."""
 
     name: str
     type: str
@@ -207,6 +212,8 @@ class VariableSpec:
     unit: str
     description: str
     requirement: str = FINITE
+    minimum: int | None = None
+    maximum: int | None = None
 
     def __post_init__(self):
         for value, allowed in ((self.type, TYPES), (self.causality, CAUSALITIES),
@@ -231,18 +238,22 @@ def signal_variables(signals, causality: str) -> tuple[VariableSpec, ...]:
 
 
 def parameter_variable(name: str, start, unit: str = "", description: str = "",
-                       requirement: str = FINITE) -> VariableSpec:
-    """A parameter, typed by its start value (bool: Boolean, int: Integer, float: Real)."""
+                       requirement: str = FINITE,
+                       limits: tuple[int, int] | None = None) -> VariableSpec:
+    """A parameter, typed by its start value (bool: Boolean, int: Integer, float: Real);
+    `limits` (minimum, maximum) of an Integer."""
     kind = "Boolean" if isinstance(start, bool) else "Integer" if isinstance(start, int) \
         else "Real"
+    minimum, maximum = limits or (None, None)
     return VariableSpec(name, kind, "parameter", "fixed", start, unit, description,
-                        requirement)
+                        requirement, minimum, maximum)
 
 
 def _field_parameters(field_list, description_prefix: str = "") -> tuple[VariableSpec, ...]:
     return tuple(parameter_variable(f.name, f.default, f.metadata["unit"],
                                     description_prefix + f.metadata["description"],
-                                    f.metadata["requirement"]) for f in field_list)
+                                    f.metadata["requirement"], f.metadata.get("limits"))
+                 for f in field_list)
 
 
 def plant_parameters() -> tuple[VariableSpec, ...]:

@@ -26,10 +26,14 @@ REQUIREMENT_TEXT = {POSITIVE: "a finite number > 0", NONNEGATIVE: "a finite numb
                     FINITE: "a finite number"}
 
 
-def param_field(default: float, unit: str, description: str, requirement: str = FINITE):
-    """A dataclass field carrying what the FMU declares: unit, description, requirement."""
-    return field(default=default, metadata={"unit": unit, "description": description,
-                                            "requirement": requirement})
+def param_field(default: float, unit: str, description: str, requirement: str = FINITE,
+                limits: tuple[int, int] | None = None):
+    """A dataclass field carrying what the FMU declares: unit, description, requirement and,
+    for an Integer, its range (minimum, maximum), which the FMU declares and enforces."""
+    metadata = {"unit": unit, "description": description, "requirement": requirement}
+    if limits is not None:
+        metadata["limits"] = limits
+    return field(default=default, metadata=metadata)
 
 
 @dataclass(frozen=True)
@@ -80,6 +84,9 @@ class PlantParameters:
     h_max: float = param_field(0.005, "s", "longest internal RK4 sub-step", POSITIVE)
     max_turn_per_substep: float = param_field(0.02, "rad", "longest rotation of any body in one sub-step",
                                          POSITIVE)
+    max_substeps_per_step: int = param_field(
+        10000, "", "most RK4 sub-steps in one communication step: a step that needs more fails "
+        "before integrating (the bound on the work of one step)", limits=(1, 2**31 - 1))
 
     # -- derived geometry (formulas of docs/parameters.md) -------------------------------------
     @property

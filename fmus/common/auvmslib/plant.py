@@ -15,14 +15,16 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from . import noise
 from .dynamics import N_THRUSTERS, AuvmsDynamics, end_effector_kinematics
 from .parameters import NONNEGATIVE, PlantParameters, param_field, validate_fields, \
     validate_parameters
 from .signals import MEASURED_QUANTITIES, THRUSTS, TORQUES, names
+
+if TYPE_CHECKING:  # the conveniences returning arrays import numpy when called: FMUs need none
+    import numpy as np
 
 N_JOINTS = 2
 N_MEASURED = len(MEASURED_QUANTITIES)
@@ -37,6 +39,11 @@ STATE_SIZE = 26
 STATE_NAMES = (("x", "y", "psi", "q1", "q2", "xdot", "ydot", "r", "dq1", "dq2")
                + names(THRUSTS) + names(TORQUES)
                + tuple(f"sensor_{name}" for name in MEASURED_QUANTITIES))
+
+
+# The seeds an FMU accepts: the generator takes any integer, the FMUs the non-negative
+# fmi2Integers, so that a -1 meant as "random" (as in other tools) is refused, not a stream.
+SEED_LIMITS = (0, 2**31 - 1)
 
 
 class SimulationError(RuntimeError):
@@ -57,7 +64,8 @@ class PlantSettings:
     dist_tau1: float = param_field(0.0, "N.m", "constant external disturbance, joint 1 torque")
     dist_tau2: float = param_field(0.0, "N.m", "constant external disturbance, joint 2 torque")
     noise_enabled: bool = param_field(False, "", "sensor noise on/off")
-    noise_seed: int = param_field(1, "", "seed of the sensor-noise generator")
+    noise_seed: int = param_field(1, "", "seed of the sensor-noise generator (each seed "
+                                  "its own stream)", limits=SEED_LIMITS)
     noise_pos_mean: float = param_field(0.0, "m", "mean of the noise on x_m, y_m")
     noise_pos_std: float = param_field(0.0, "m", "standard deviation of the noise on x_m, y_m",
                                        NONNEGATIVE)
@@ -238,21 +246,21 @@ class AuvmsPlantModel:
     @property
     def state(self) -> np.ndarray:
         """The 26 integrated states (a copy; layout Q, QD, THRUST, TORQUE, SENSOR)."""
-        return np.array(self._x)
+        import numpy
+        return numpy.array(self._x)
 
     @state.setter
     def state(self, value) -> None:
         self._x = [float(v) for v in value]
 
-    def initial_state(self) -> np.ndarray:
+    def initial_state(self) -> list[float]:
         s = self.settings
-        q = np.array([s.x0, s.y0, s.psi0, s.q1_0, s.q2_0])
+        q = [float(v) for v in (s.x0, s.y0, s.psi0, s.q1_0, s.q2_0)]
         c, sn = math.cos(s.psi0), math.sin(s.psi0)
-        qd = np.array([c * s.u0 - sn * s.v0, sn * s.u0 + c * s.v0, s.r0, s.dq1_0, s.dq2_0])
-        state = np.zeros(STATE_SIZE)
-        state[Q], state[QD] = q, qd
-        state[SENSOR] = measured_quantities(q, qd)  # sensors settled at the start
-        return state
+        qd = [float(v) for v in (c * s.u0 - sn * s.v0, sn * s.u0 + c * s.v0, s.r0, s.dq1_0,
+                                 s.dq2_0)]
+        # actuators at rest, sensors settled at the start
+        return q + qd + [0.0] * (SENSOR.start - THRUST.start) + measured_quantities(q, qd)
 
     def set_commands(self, thrust_cmd, torque_cmd) -> None:
         """Commanded thruster forces (4) and joint torques (2), held until the next call."""
@@ -280,12 +288,13 @@ class AuvmsPlantModel:
         """The right-hand side of the 26 state equations: the mechanics (_accelerations) with
         the actuators' outputs, and the actuator and sensor lags (lag_rate). step() is
         classic_rk4 of exactly this, arranged for speed (_rk4)."""
+        import numpy
         p = self.params
         q, qd = [float(v) for v in state[Q]], [float(v) for v in state[QD]]
         thrust, torque = self._actuator_outputs(state)
         targets = ((self.thrust_cmd, THRUST, p.T_thruster), (self.torque_cmd, TORQUE, p.T_motor),
                    (measured_quantities(q, qd), SENSOR, p.T_sensor))
-        dx = np.empty(STATE_SIZE)
+        dx = numpy.empty(STATE_SIZE)
         dx[Q] = qd
         dx[QD] = self._accelerations(q, qd, self.dynamics.body_wrench(thrust), torque)
         for target, lag_slice, time_constant in targets:
@@ -294,35 +303,82 @@ class AuvmsPlantModel:
         return dx
 
     # -- integration -----------------------------------------------------------------------
+    @staticmethod
+    def _fastest_turn_rate(qd) -> float:
+        """The fastest yaw rate of the three bodies (vehicle, link 1, link 2)."""
+        return max(abs(qd[2]), abs(qd[2] + qd[3]), abs(qd[2] + qd[3] + qd[4]))
+
+    def _turns(self, qd, block: float) -> float:
+        """How many sub-steps of a block no body may exceed max_turn_per_substep in, before
+        rounding up (may be inf, or below 1)."""
+        return self._fastest_turn_rate(qd) * block / self.params.max_turn_per_substep - 1e-9
+
     def _turn_substeps(self, qd, block: float) -> int:
         """Sub-steps of a block so that no body turns more than max_turn_per_substep in one."""
-        fastest = max(abs(qd[2]), abs(qd[2] + qd[3]), abs(qd[2] + qd[3] + qd[4]))
-        return max(1, math.ceil(fastest * block / self.params.max_turn_per_substep - 1e-9))
+        return max(1, math.ceil(self._turns(qd, block)))
 
     def step(self, step: float) -> None:
         """Advance the state by `step` seconds with the commands held.
 
         The step is cut into equal blocks no longer than h_max, each integrated by RK4 in as
         many sub-steps as the turn limit asks from the state at the block's start; so a step
-        of 0.01 s and two of 0.005 s take the same sub-steps (bit-identical results)."""
+        of 0.01 s and two of 0.005 s take the same sub-steps (bit-identical results).
+
+        The work is bounded: before each block, the sub-steps it needs are counted against
+        max_substeps_per_step, and after each block the state must be finite. Either failure
+        raises SimulationError and leaves the model as it was (state, time, commands)."""
         p = self.params
+        if not math.isfinite(step):
+            raise SimulationError(f"the plant's step size must be finite, not {step!r}")
+        budget = p.max_substeps_per_step
+        if not step / p.h_max - 1e-9 <= budget:  # every block takes at least one sub-step
+            raise SimulationError(
+                f"the plant needs more than {budget} RK4 sub-steps (max_substeps_per_step) "
+                f"{self._span(step)}: {step / p.h_max:g} blocks of at most h_max = "
+                f"{p.h_max:g} s (raise max_substeps_per_step or h_max, or shorten the "
+                "communication step)")
         blocks = max(1, math.ceil(step / p.h_max - 1e-9))
         block = step / blocks
         command_wrench = self.dynamics.body_wrench(self.thrust_cmd)  # held over the step
-        x = self._x
-        for _ in range(blocks):
-            n = self._turn_substeps(x[QD], block)
+        x, used = self._x, 0
+        for index in range(blocks):
+            turns = self._turns(x[QD], block)
+            if not (used < budget and turns <= budget - used):
+                raise SimulationError(self._too_fast(x, turns, index, block, step))
+            n = max(1, math.ceil(turns))
+            used += n
             h = block / n
             lags = lag_rk4(p.T_thruster, h), lag_rk4(p.T_motor, h), lag_rk4(p.T_sensor, h)
-            for _ in range(n):
-                x = self._rk4(x, h, lags, command_wrench)
-        if not all(map(math.isfinite, x)):
-            bad = [name for name, v in zip(STATE_NAMES, x) if not math.isfinite(v)][:3]
-            raise SimulationError(f"the plant state became non-finite during the step from "
-                                  f"t = {self.time:.6g} s to t = {self.time + step:.6g} s "
-                                  f"(first bad entries: {', '.join(bad)})")
+            try:
+                new = x
+                for _ in range(n):
+                    new = self._rk4(new, h, lags, command_wrench)
+            except (ValueError, OverflowError, ZeroDivisionError):
+                new = None  # math.cos(inf), a zero pivot: the motion left the numbers
+            if new is None or not all(map(math.isfinite, new)):
+                raise SimulationError(self._diverged(x, index, block, step))
+            x = new
         self._x = x
         self.time += step
+
+    # The messages of a failed step (the C plant writes the same).
+    def _span(self, step: float) -> str:
+        return f"in the step from t = {self.time:g} s to t = {self.time + step:g} s"
+
+    def _too_fast(self, x: list, turns: float, index: int, block: float, step: float) -> str:
+        p = self.params
+        return (f"the plant needs more than {p.max_substeps_per_step} RK4 sub-steps "
+                f"(max_substeps_per_step) {self._span(step)}: at t = "
+                f"{self.time + index * block:g} s the fastest body turns at "
+                f"{self._fastest_turn_rate(x[QD]):g} rad/s, {turns:g} sub-steps of at most "
+                f"max_turn_per_substep = {p.max_turn_per_substep:g} rad in the next {block:g} s "
+                "(raise max_substeps_per_step or shorten the communication step)")
+
+    def _diverged(self, x: list, index: int, block: float, step: float) -> str:
+        values = ", ".join(f"{name} = {value:g}" for name, value in zip(STATE_NAMES[:10], x))
+        return (f"non-finite state at t = {self.time + (index + 1) * block:g} s "
+                f"{self._span(step)} (last finite state, at t = {self.time + index * block:g} s: "
+                f"{values})")
 
     def _rk4(self, x: list, h: float, lags: tuple, command_wrench: tuple) -> list:
         """classic_rk4 of derivatives() over one sub-step h of all 26 states (as a list of
@@ -378,7 +434,8 @@ class AuvmsPlantModel:
     # -- outputs ---------------------------------------------------------------------------
     def true_measured(self) -> np.ndarray:
         """The true values of the measured quantities."""
-        return np.array(self.true_measured_values())
+        import numpy
+        return numpy.array(self.true_measured_values())
 
     def true_measured_values(self) -> list[float]:
         """true_measured() as a list of Python floats."""
@@ -386,7 +443,8 @@ class AuvmsPlantModel:
 
     def measured(self) -> np.ndarray:
         """What the sensors report now: filtered quantities plus the held noise sample."""
-        return np.array(self.measured_values())
+        import numpy
+        return numpy.array(self.measured_values())
 
     def measured_values(self) -> list[float]:
         """measured() as a list of Python floats (what an FMU adapter publishes)."""
@@ -419,14 +477,27 @@ class AuvmsPlantModel:
         """Return to a snapshot(); ValueError (the model unchanged) if it does not fit."""
         sizes = {"state": STATE_SIZE, "thrust_cmd": N_THRUSTERS, "torque_cmd": N_JOINTS,
                  "noise_value": N_MEASURED}
-        arrays = {name: np.array(snapshot[name], float) for name in sizes}
+        lists = {name: [float(v) for v in snapshot[name]] for name in sizes}
         for name, size in sizes.items():
-            if arrays[name].shape != (size,):
+            if len(lists[name]) != size:
                 raise ValueError(f"plant snapshot: {name} must have {size} values, "
-                                 f"not shape {arrays[name].shape}")
+                                 f"not {len(lists[name])}")
         self.time = float(snapshot["time"])
-        self.state = arrays["state"]
-        self.thrust_cmd = arrays["thrust_cmd"].tolist()
-        self.torque_cmd = arrays["torque_cmd"].tolist()
-        self.noise.value = tuple(arrays["noise_value"].tolist())
+        self._x = lists["state"]
+        self.thrust_cmd = lists["thrust_cmd"]
+        self.torque_cmd = lists["torque_cmd"]
+        self.noise.value = tuple(lists["noise_value"])
         self.noise.sample_index = int(snapshot["noise_sample_index"])
+
+    def checkpoint(self) -> tuple:
+        """What rollback() needs to undo the steps and commands that follow: references, not
+        copies (step() and set_commands() replace these objects, they never change them)."""
+        noise = self.noise
+        return self._x, self.time, self.thrust_cmd, self.torque_cmd, noise.sample_index, \
+            noise.value
+
+    def rollback(self, checkpoint: tuple) -> None:
+        """Return to a checkpoint() (of this model)."""
+        noise = self.noise
+        self._x, self.time, self.thrust_cmd, self.torque_cmd, noise.sample_index, \
+            noise.value = checkpoint
