@@ -32,9 +32,9 @@ class RsiflcSettings:
     chi: float = param_field(1.0, "1", "slope of the SIFLC switching line on the normalized "
                              "inputs (enters only 1/sqrt(1 + chi^2)); the physical slope of the "
                              "augmented line (24) is 2 Lambda: Lambda = chi_phys / 2", POSITIVE)
-    k1: float = param_field(1.0, "1", "SIFLC input normalization (s -> ds): 1/V, V the "
-                            "velocity error (m/s) mapped to 1; the position error mapped to 1 "
-                            "is then E = V / (2 Lambda)", POSITIVE)
+    k1: float = param_field(1.0, "s/m", "SIFLC input normalization (s in m/s -> ds): 1/V, V "
+                            "the velocity error (m/s) mapped to 1; the position error mapped to "
+                            "1 is then E = V / (2 Lambda)", POSITIVE)
     k2: float = param_field(1.0, "1", "SIFLC output scale", POSITIVE)
     upsilon0_x: float = param_field(0.0, "N", "initial estimator state Upsilon(0), x: the "
                                     "initial disturbance estimate at rest (the paper's random "
