@@ -507,8 +507,7 @@ def _convergence(ev: Evidence):
     tc = {s: ev.extra(INITIAL_ERROR, s, "convergence", "t_converged") for s in systems}
     e0 = ev.extra(INITIAL_ERROR, "rsiflc", "convergence", "e0")
     ours = (f"(e) from ||e(0)|| = {_m(e0)} m, within 10 % / below {CONVERGED * 1000:g} mm at: "
-            + ", ".join(f"{label(s)} {_g(t10[s], 2) if t10[s] is not None else 'never'} / "
-                        f"{_g(tc[s], 2) if tc[s] is not None else 'never'} s" for s in systems))
+            + ", ".join(f"{label(s)} {_seconds(t10[s])} / {_seconds(tc[s])}" for s in systems))
     finite = {s: t for s, t in t10.items() if t is not None and s in PAPER_FOUR}
     fastest = bool(finite) and min(finite, key=finite.get) == "rsiflc"
     floor = ev.has(PAPER_SCENARIO, "rsiflc") and \
@@ -520,6 +519,11 @@ def _convergence(ev: Evidence):
         reason += (", but under the stated noise its true error never falls below the "
                    f"bias floor ({_m(ev.stat(PAPER_SCENARIO, 'rsiflc', 'true', 'norm'))} m RMS)")
     return ours, verdict, reason + "."
+
+
+def _seconds(value: float | None) -> str:
+    """A settling time: '1.7 s', or 'never' (within the window)."""
+    return "never" if value is None else f"{_g(value, 2)} s"
 
 
 def _effort(ev: Evidence):

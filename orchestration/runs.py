@@ -250,8 +250,11 @@ def compare_conditions(systems: dict[str, Path], scenarios, parameters: dict, st
                                     folder / scenario) if scenario in FIGURE_CONDITIONS else []
             write_report(metrics, folder / scenario, scenario, SAMPLING_NOTE,
                          figure_paths=figures)
-        note = (f"{len(systems)} systems x {len(scenarios)} conditions, "
-                f"{_run_length(stop_time, step)}, {jobs} processes: the runs took "
+        lengths = " or ".join(dict.fromkeys(f"{t:g} s" if t else "180 s (the SSP's default)"
+                                             for t in stop_times.values()))
+        note = (f"{len(systems)} systems x {len(scenarios)} conditions, {lengths}"
+                + (f" at a step of {step:g} s" if step else "") + f", {jobs} processes: "
+                "the runs took "
                 f"{time.perf_counter() - started:.0f} s." + "".join(
                     f" Options: {line}." for line in options.describe()))
         interrupt.check()
@@ -261,11 +264,6 @@ def compare_conditions(systems: dict[str, Path], scenarios, parameters: dict, st
         interrupt.check()
     _say(quiet, f"wrote {output} in {time.perf_counter() - started:.1f} s")
     return output / "report.md"
-
-
-def _run_length(stop_time, step) -> str:
-    return (f"{stop_time:g} s" if stop_time else "180 s (the SSP's default)") + \
-        (f" at a step of {step:g} s" if step else "")
 
 
 def _paper_noise() -> tuple[float, float]:
