@@ -69,8 +69,10 @@ def _plot_series(ax, results_by_controller: ResultsByController,
                 color=colour(controller), linewidth=1.0)
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
-    if legend:
-        ax.legend(loc="best", fontsize="small")
+    if legend:  # below the axes: dense time series leave no free corner for it
+        handles, labels = ax.get_legend_handles_labels()
+        ax.figure.legend(handles, labels, loc="outside lower center", ncols=len(labels),
+                         fontsize="small")
 
 
 def _column_signal(name: str, scale: float = 1.0):
