@@ -12,8 +12,9 @@ process (so every figure starts cold and peak memory is the run's own):
              (orchestration/in_process.py, auvmslib.closed_loop: same integrator, same step,
              same Jacobi exchange, no FMI), the floor that FMI overhead is measured from;
 - libcosim:  the same .ssp in libcosim (libcosimpy);
-- run.py:    `python orchestration/run.py` with no arguments but -q -o (all four controllers,
-             figures, report), FMUs already built;
+- run.py:    `python orchestration/run.py` with no arguments but -q -o (the default run: every
+             system in the conditions of the paper's claims, figures, reports), FMUs already
+             built;
 and one instrumented repetition of cosim and inprocess for a breakdown per communication step:
 plant integration, controller, trajectory, FMI calls and data exchange, master loop.
 
@@ -239,7 +240,7 @@ def _print_report(report: dict) -> None:
         print(f"  FMI and data exchange: {100 * fmi / total:.0f} % of the co-simulation")
     if "run_py" in report:
         wall = report["run_py"]["wall_s"]
-        print(f"\nrun.py (all four controllers, figures, report): median {wall['median']:.1f} s "
+        print(f"\nrun.py (the default run: the conditions report): median {wall['median']:.1f} s "
               f"({wall['min']:.1f}..{wall['max']:.1f})")
 
 

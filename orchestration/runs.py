@@ -252,10 +252,9 @@ def compare_conditions(systems: dict[str, Path], scenarios, parameters: dict, st
                          figure_paths=figures)
         lengths = " or ".join(dict.fromkeys(f"{t:g} s" if t else "180 s (the SSP's default)"
                                              for t in stop_times.values()))
+        # No wall times or process counts: the same command writes the same files.
         note = (f"{len(systems)} systems x {len(scenarios)} conditions, {lengths}"
-                + (f" at a step of {step:g} s" if step else "") + f", {jobs} processes: "
-                "the runs took "
-                f"{time.perf_counter() - started:.0f} s." + "".join(
+                + (f" at a step of {step:g} s" if step else "") + "." + "".join(
                     f" Options: {line}." for line in options.describe()))
         interrupt.check()
         write_conditions_report(statistics, kept, folder, analysis=analysis,

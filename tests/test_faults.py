@@ -31,7 +31,7 @@ from orchestration import atomic, scratch, workers
 from orchestration.paths import PROJECT_ROOT
 
 SEED = 13
-RUN = ["-c", "rsiflc", "-c", "pid", "--stop-time", "10", "-j", "2", "-q"]
+RUN = ["-c", "rsiflc", "-c", "pid", "-s", "paper", "--stop-time", "10", "-j", "2", "-q"]
 SWEEP = ["sweep", "--param", "controller.Kc=1,2,3,4", "--stop-time", "4", "-j", "2", "-q"]
 PRIOR = ["sweep", "--param", "controller.Kc=1,2", "--stop-time", "4", "-j", "2", "-q"]
 POLL_S = 0.02
@@ -325,8 +325,8 @@ def test_a_single_run_stops_on_a_signal_with_one_line(tmp_path, signum, code):
     glued to the progress line), nothing left."""
     marker = f"faults-single-{os.getpid()}-{signum}"
     output, temp = tmp_path / "out", tmp_path / "tmp"
-    process = start_cli("-c", "rsiflc", "--stop-time", "120", "-j", "1", "-o", output,
-                        temp=temp, marker=marker)
+    process = start_cli("-c", "rsiflc", "-s", "paper", "--stop-time", "120", "-j", "1", "-o",
+                        output, temp=temp, marker=marker)
     started = time.monotonic()
     while not _ours(temp) and time.monotonic() - started < 60:
         time.sleep(POLL_S)
