@@ -19,8 +19,9 @@ repetition runs every kind once, so that a drift of the machine's speed hits all
                     compiled here with gcc): one C process calling fmi2DoStep, fmi2GetReal and
                     fmi2SetReal directly, no Python; the floor of the native FMUs (it records
                     the end effector every step, as a master records its outputs);
-then, whole processes, `python orchestration/run.py -q -o DIR` (all four controllers,
-figures, report) and the Fig. 15(a) study for the four controllers (`run.py sweep --preset kc
+then, whole processes, `python orchestration/run.py -q -o DIR` (the default run: every
+system in the conditions of the paper's claims, figures, reports; FMUs already built) and
+the Fig. 15(a) study for the four controllers (`run.py sweep --preset kc
 -c rsiflc -c cflc -c smc -c pid`, 132 runs on all cores), each with --variant python and
 --variant native, interleaved; and one instrumented repetition of python and
 python-inprocess for a breakdown per communication step (plant integration, controller,
@@ -334,7 +335,7 @@ def _print_report(report: dict) -> None:
         total = next(r[1] for r in rows if r[0] == "total")
         fmi = rows[-1][1]
         print(f"  FMI and data exchange: {100 * fmi / total:.0f} % of the co-simulation")
-    for key, title in (("run_py", "run.py (all four controllers, figures, report)"),
+    for key, title in (("run_py", "run.py (the default run: the conditions report)"),
                        ("sweep", "sweep --preset kc, four controllers, "
                                  f"{report['settings'].get('sweep_seeds', 3)} seeds "
                                  f"({report['settings'].get('sweep_stop_time', stop):g} s "

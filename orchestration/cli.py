@@ -1,8 +1,10 @@
 """The `python orchestration/run.py` command line (see `--help`).
 
 Commands:
-  run (default)  run a scenario for one or more controllers through the FMUs and the SSP
-                 systems; write CSVs, metrics (Table IV layout), figures (Figs. 9-14), report
+  run (default)  run one or more scenarios for one or more controllers through the FMUs and
+                 the SSP systems; write CSVs, metrics (Table IV layout), figures (Figs.
+                 9-14), reports; without -s the conditions of the paper's claims side by
+                 side with the claims report (results/report/)
   regress        rerun stored regression references and report every difference
   build          build the FMUs and SSP archives that are stale
   sweep          robustness studies: parameter sweeps and Monte Carlo over noise seeds,
@@ -22,16 +24,23 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-from auvmslib.interface import CONTROLLERS, PAPER_SCENARIO, PARAMETER_SETS
+from auvmslib.interface import (CONFIGURATIONS, PAPER_PARAMETER_SETS, PAPER_SCENARIO,
+                                PARAMETER_SETS)
 
 from orchestration import interrupt, runs, sweep, sweep_exec, sweep_report, systems
 from orchestration.build import build_all
+from orchestration.conditions import DEFAULT_CONDITIONS, ScenarioOptions
 from orchestration.errors import SspError, UsageError
 from orchestration.paths import REFERENCE_DIR, RESULTS_DIR
 from orchestration.systems import DEFAULT_VARIANT, VARIANTS
 
 # The systems' parameter sets, the default (the paper's scenario) first.
 SCENARIOS = (PAPER_SCENARIO, *(s for s in PARAMETER_SETS if s != PAPER_SCENARIO))
+# The sets regress checks by default (the references of regression/).
+REGRESSION_SCENARIOS = (PAPER_SCENARIO,
+                        *(s for s in PAPER_PARAMETER_SETS if s != PAPER_SCENARIO))
+# Where `run` writes the conditions side by side (several -s, or none).
+CONDITIONS_RESULTS = "report"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -68,6 +77,23 @@ def _jobs(text: str) -> int:
     return int(text)
 
 
+def _error_pair(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 2 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"'{text}' is not EX,EY (two numbers, m)")
+    return values
+
+
+def _seed(text: str) -> int:
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number >= 0")
+    return int(text)
+
+
 def _positive(text: str) -> float:
     try:
         value = float(text)
@@ -81,16 +107,25 @@ def _positive(text: str) -> float:
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="run.py", description=__doc__.split("\n\n")[0],
                      formatter_class=argparse.RawDescriptionHelpFormatter,
-                     epilog="Without a command: `run` with its defaults (paper scenario, all "
-                            "four controllers, results/paper/).")
+                     epilog="Without a command: `run` with its defaults (the conditions of "
+                            "the paper's claims side by side, every controller, "
+                            f"results/{CONDITIONS_RESULTS}/).")
     commands = parser.add_subparsers(dest="command", parser_class=_Parser)
 
-    def common(p, default_controllers: str):
-        p.add_argument("-c", "--controller", action="append", choices=tuple(CONTROLLERS),
-                       help=f"controller to run (repeatable; default: {default_controllers})")
-        p.add_argument("-s", "--scenario", default=PAPER_SCENARIO, choices=SCENARIOS,
+    def common(p, default_controllers: str, several_scenarios: bool = False):
+        p.add_argument("-c", "--controller", action="append", choices=tuple(CONFIGURATIONS),
+                       help=f"controller to run (repeatable; default: {default_controllers}; "
+                            "pid_tuned is the PID tuned for this plant)")
+        p.add_argument("-s", "--scenario", choices=SCENARIOS,
+                       action="append" if several_scenarios else "store",
+                       default=None if several_scenarios else PAPER_SCENARIO,
                        help="parameter set of the SSP systems: 'paper' (current, disturbance, "
-                            "noise, 80%% model; Section V-C) or 'nominal' (default: paper)")
+                            "noise, 80%% model; Section V-C), 'nominal' or a condition of "
+                            "orchestration/conditions.py" + (
+                                " (repeatable; default: the conditions of the paper's claims, "
+                                f"{', '.join(DEFAULT_CONDITIONS)}; with --ssp: paper)"
+                                if several_scenarios
+                                else " (default: paper)"))
         p.add_argument("--stop-time", type=_positive, help="simulated seconds (default: the "
                        "SSP's DefaultExperiment, 180 s)")
         p.add_argument("--step", type=_positive, help="communication step in s (default: the "
@@ -111,18 +146,28 @@ def make_parser() -> argparse.ArgumentParser:
         p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
 
     run = commands.add_parser("run", help="run a scenario and write results (default command)")
-    common(run, "all four")
+    common(run, "all five", several_scenarios=True)
+    run.add_argument("--initial-error", type=_error_pair, metavar="EX,EY",
+                     help="start the end effector EX, EY metres from the path (the vehicle "
+                          "moved, the arm in its pose)")
+    run.add_argument("--model-seed", type=_seed, metavar="N",
+                     help="the controllers' model with every coefficient off by its own "
+                          "random factor drawn from seed N (docs/parameters.md)")
+    run.add_argument("--random-estimates", type=_seed, metavar="SEED",
+                     help="random initial estimates of the RSIFLC's disturbance estimator "
+                          "(within +-1 N, drawn from SEED)")
     run.add_argument("--ssp", type=Path, action="append",
                      help="run this .ssp archive or unpacked folder instead of the project's "
                           "(repeatable; the result is named after the file; not with -c)")
     external_sources(run)
     run.add_argument("-o", "--output", type=Path,
-                     help="results folder (default: results/<scenario>/)")
+                     help="results folder (default: results/<scenario>/, or "
+                          f"results/{CONDITIONS_RESULTS}/ for several)")
     run.add_argument("-j", "--jobs", type=_jobs, default=os.cpu_count() or 1,
                      help="runs at once, each in its own process (default: the number of "
                           "CPUs)")
     regress = commands.add_parser("regress", help="compare runs with the stored references")
-    common(regress, "all four")
+    common(regress, "all five")
     regress.add_argument("--references", type=Path, default=REFERENCE_DIR,
                          help="reference folder (default: regression/)")
     regress.add_argument("--update", action="store_true",
@@ -158,17 +203,30 @@ def selected_systems(args, default):
 
 
 def command_run(args) -> int:
-    output = args.output or RESULTS_DIR / args.scenario
-    with selected_systems(args, CONTROLLERS) as selection:
-        print(runs.compare_scenario(selection.systems, args.scenario, assignments(args.set),
-                                    args.stop_time, args.step, args.jobs, output, args.quiet,
-                                    args.allow_external_sources, selection.provenance()))
+    # The conditions are the project's parameter sets; a user's system runs 'paper' unless
+    # told otherwise.
+    default = [PAPER_SCENARIO] if args.ssp else DEFAULT_CONDITIONS
+    scenarios = list(dict.fromkeys(args.scenario or default))
+    options = ScenarioOptions(args.initial_error, args.model_seed, args.random_estimates)
+    with selected_systems(args, CONFIGURATIONS) as selection:
+        if len(scenarios) == 1:
+            output = args.output or RESULTS_DIR / scenarios[0]
+            print(runs.compare_scenario(selection.systems, scenarios[0], assignments(args.set),
+                                        args.stop_time, args.step, args.jobs, output,
+                                        args.quiet, args.allow_external_sources, options,
+                                        selection.provenance()))
+        else:
+            output = args.output or RESULTS_DIR / CONDITIONS_RESULTS
+            print(runs.compare_conditions(selection.systems, scenarios, assignments(args.set),
+                                          args.stop_time, args.step, args.jobs, output,
+                                          args.quiet, args.allow_external_sources, options,
+                                          selection.provenance()))
     return 0
 
 
 def command_regress(args) -> int:
-    scenarios = [args.scenario] if args.scenario else SCENARIOS
-    with selected_systems(args, CONTROLLERS) as selection:
+    scenarios = [args.scenario] if args.scenario else REGRESSION_SCENARIOS
+    with selected_systems(args, CONFIGURATIONS) as selection:
         print(f"regress: {systems.VARIANT_DESCRIPTIONS[selection.variant]} "
               f"({selection.provenance()['fmus']}/)"
               + "".join(f", {option}" for option in selection.swaps), flush=True)

@@ -28,8 +28,9 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-from auvmslib.interface import (CONTROLLER_COMPONENT, CONTROLLERS, PLANT_COMPONENT,
-                                TRAJECTORY_COMPONENT, fmu_variables, system_components)
+from auvmslib.interface import (CONFIGURATIONS, CONTROLLER_COMPONENT, CONTROLLERS,
+                                PLANT_COMPONENT, TRAJECTORY_COMPONENT, fmu_variables,
+                                system_components)
 
 from orchestration import scratch
 from orchestration.errors import ContractError, SspBuildError, SspError, UsageError
@@ -219,7 +220,7 @@ def selected(controllers: Sequence[str] | None, default: Sequence[str], variant:
             plans[controller] = (form.system_name(controller), fmus)
         for swap in swapped_controllers:
             name = swap_name(swap, descriptions[swap])
-            if name in plans or name in CONTROLLERS:
+            if name in plans or name in CONFIGURATIONS:
                 raise UsageError(f"{swap.option}: two systems would be named {name} (results "
                                  "are named after a controller's model name): rename the file "
                                  "or leave out the other")
@@ -231,12 +232,12 @@ def selected(controllers: Sequence[str] | None, default: Sequence[str], variant:
             suffix = "".join(f"_{c}-{Path(fixed[c].path).stem}" for c in sorted(fixed))
             target = folder.path / "systems" / f"{system_name}{suffix}.ssp"
             left_out: dict[str, list[str]] = {}
-            user_parts = foreign | ({CONTROLLER_COMPONENT} if name not in CONTROLLERS
-                                    else frozenset())
+            ours = CONFIGURATIONS.get(name)
+            user_parts = foreign | ({CONTROLLER_COMPONENT} if ours is None else frozenset())
             try:
                 write_ssp(target, system_name, f"AUVMS task-space tracking, system '{name}' "
                           "with components of the user's", fmus, foreign=user_parts,
-                          left_out=left_out)
+                          left_out=left_out, configuration=ours.parameters if ours else ())
             except SspBuildError as error:
                 raise SspError(str(error)) from None
             for where, names in left_out.items():

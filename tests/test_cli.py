@@ -27,12 +27,12 @@ QUICK = 60
 
 def test_short_run_writes_results_tables_and_figures(tmp_path):
     out = tmp_path / "results"
-    result = run_cli("-c", "rsiflc", "-c", "pid", "--stop-time", "2", "-o", out, "-q",
-                     temp=tmp_path / "tmp")
+    result = run_cli("-c", "rsiflc", "-c", "pid", "-s", "paper", "--stop-time", "2", "-o", out,
+                     "-q", temp=tmp_path / "tmp")
     assert result.returncode == 0, result.stderr
     names = sorted(p.name for p in out.iterdir())
     written = ["rsiflc.csv", "pid.csv", "metrics.json", "table_iv.md", "table_iv.csv",
-               "report.md"] + FIGURES
+               "report.md", "report.html"] + FIGURES
     assert names == sorted([RESULTS_MARKER] + written)
     assert sorted(json.loads((out / RESULTS_MARKER).read_text())["files"]) == sorted(written)
     assert list((tmp_path / "tmp").iterdir()) == []
@@ -47,12 +47,12 @@ def test_runs_in_worker_processes_equal_runs_in_one_process(tmp_path):
     """-j 2 runs the controllers in two processes at once; the CSVs are byte for byte those
     of -j 1, and a failing run still leaves no results."""
     for jobs in (1, 2):
-        result = run_cli("-c", "smc", "-c", "cflc", "--stop-time", "0.9", "-j", jobs,
-                         "-o", tmp_path / f"j{jobs}", "-q", temp=tmp_path / "tmp")
+        result = run_cli("-c", "smc", "-c", "cflc", "-s", "paper", "--stop-time", "0.9", "-j",
+                         jobs, "-o", tmp_path / f"j{jobs}", "-q", temp=tmp_path / "tmp")
         assert result.returncode == 0, result.stderr
     for name in ("smc.csv", "cflc.csv", "metrics.json"):
         assert (tmp_path / "j1" / name).read_bytes() == (tmp_path / "j2" / name).read_bytes()
-    failing = run_cli("-c", "smc", "-c", "cflc", "--stop-time", "0.9", "-j", 2,
+    failing = run_cli("-c", "smc", "-c", "cflc", "-s", "paper", "--stop-time", "0.9", "-j", 2,
                       "--set", "plant.m_v=-1", "-o", tmp_path / "failed", "-q",
                       temp=tmp_path / "tmp")
     assert_one_line_error(failing, "m_v")
@@ -142,8 +142,8 @@ def test_corrupt_archive_and_failed_run_leave_previous_results_untouched(tmp_pat
     good = ssp_path("pid")
     result = run_cli("--ssp", good, "--ssp", corrupt, "--stop-time", "0.9", "-o", out, "-q")
     assert_one_line_error(result, "corrupt.ssp")
-    failing = run_cli("-c", "pid", "--stop-time", "0.9", "--set", "controller.KP=-1", "-o",
-                      out, "-q")
+    failing = run_cli("-c", "pid", "-s", "paper", "--stop-time", "0.9", "--set",
+                      "controller.KP=-1", "-o", out, "-q")
     assert_one_line_error(failing, "KP")
     assert tree(out.parent) == before
 
@@ -154,10 +154,10 @@ def test_help_documents_the_options():
     for option in ("--controller", "--scenario", "--ssp", "--stop-time", "--step", "--output",
                    "--set", "--allow-external-sources"):
         assert option in result.stdout
-    assert "default: all four" in " ".join(result.stdout.split())
+    assert "default: all five" in " ".join(result.stdout.split())
     sweep_help = " ".join(run_cli("sweep", "--help").stdout.split())      # item 9.5
-    assert "controller to run (repeatable; default: rsiflc)" in sweep_help
-    assert "all four" not in sweep_help
+    assert "controller to run (repeatable; default: rsiflc;" in sweep_help
+    assert "all five" not in sweep_help
 
 
 # -- item 1: the output folder -------------------------------------------------------------------
@@ -167,7 +167,7 @@ def written_results(tmp_path_factory) -> Path:
     spaces and non-ASCII letters)."""
     out = tmp_path_factory.mktemp("written") / "résultats ü" / "run 1"
     out.mkdir(parents=True)
-    result = run_cli("-c", "rsiflc", "--stop-time", "0.9", "-o", out, "-q")
+    result = run_cli("-c", "rsiflc", "-s", "paper", "--stop-time", "0.9", "-o", out, "-q")
     assert result.returncode == 0, result.stderr
     return out
 
@@ -261,7 +261,7 @@ def test_the_command_refuses_a_foreign_folder_in_seconds(tmp_path):
 def test_a_results_folder_of_run_is_replaced_and_recognized(previous_results):
     out = previous_results
     assert "rsiflc.csv" in tree(out)
-    again = run_cli("-c", "pid", "--stop-time", "0.9", "-o", out, "-q")
+    again = run_cli("-c", "pid", "-s", "paper", "--stop-time", "0.9", "-o", out, "-q")
     assert again.returncode == 0, again.stderr
     assert "pid.csv" in tree(out) and "rsiflc.csv" not in tree(out)
     assert [p.name for p in out.parent.iterdir()] == [out.name]        # nothing beside it
@@ -427,7 +427,8 @@ def test_systems_are_named_unambiguously(tmp_path, capsys, monkeypatch):
 def test_a_divergence_reads_as_the_fmu_says_it(tmp_path):
     """9.2: the master passes the FMU's own message on, whole, after naming component and
     time (the wording of the plant's message is the plant's)."""
-    result = run_cli("-c", "rsiflc", "--stop-time", "0.9", "--set", "plant.dist_tau1=1e307",
+    result = run_cli("-c", "rsiflc", "-s", "paper", "--stop-time", "0.9", "--set",
+                     "plant.dist_tau1=1e307",
                      "-o", tmp_path / "o", "-q", timeout=QUICK)
     line = assert_one_line_error(result, "error: component 'plant' (AuvmsPlant) failed in the "
                                          "step from t = 0.0 s: ")

@@ -13,7 +13,7 @@ import zipfile
 
 import pytest
 
-from auvmslib.interface import DEFAULT_PARAMETER_SET, PARAMETER_SETS
+from auvmslib.interface import DEFAULT_PARAMETER_SET, PAPER_PARAMETER_SETS
 from native_systems import libcosim_plant_outputs
 from orchestration.paths import ssp_path
 from orchestration.ssp.master import simulate
@@ -29,7 +29,7 @@ TOLERANCE = 1e-6
 
 @pytest.mark.parametrize("ssd, parameter_set", [
     ("SystemStructure.ssd", DEFAULT_PARAMETER_SET),
-    *((f"{name}.ssd", name) for name in PARAMETER_SETS)])
+    *((f"{name}.ssd", name) for name in PAPER_PARAMETER_SETS)])  # the others: values only
 @pytest.mark.parametrize("controller", ["rsiflc", "cflc", "smc", "pid"])
 def test_libcosim_and_our_master_agree_on_a_20_s_run(tmp_path, controller, ssd, parameter_set):
     folder = tmp_path / controller

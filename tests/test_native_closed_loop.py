@@ -21,7 +21,7 @@ from multiprocessing import get_context
 import numpy as np
 import pytest
 
-from auvmslib.interface import CONTROLLERS, PARAMETER_SETS
+from auvmslib.interface import CONTROLLERS, PAPER_PARAMETER_SETS
 from native_systems import compared_run, metric, native_archive
 from orchestration.paths import REFERENCE_DIR, ssp_path
 from orchestration.regression import STATISTICAL, STATISTICAL_METRICS, STATISTICAL_TOLERANCE, \
@@ -29,7 +29,9 @@ from orchestration.regression import STATISTICAL, STATISTICAL_METRICS, STATISTIC
 
 STOP_TIME = 180.0
 POSITION_TOLERANCE = 1e-9  # m
-CASES = [(controller, scenario) for scenario in PARAMETER_SETS for controller in CONTROLLERS]
+# The paper's sets, those of the regression references (the others differ in values only).
+CASES = [(controller, scenario) for scenario in PAPER_PARAMETER_SETS
+         for controller in CONTROLLERS]
 
 
 @pytest.fixture(scope="module")

@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auvmslib.interface import CONTROLLERS, DEFAULT_PARAMETER_SET, PARAMETER_SETS
+from auvmslib.interface import CONTROLLERS, DEFAULT_PARAMETER_SET, PAPER_PARAMETER_SETS
 from orchestration.paths import ssp_path, system_name
 from orchestration.ssp.format import ssd_for_parameter_set
 from orchestration.ssp.master import simulate
@@ -261,7 +261,7 @@ def _assert_agrees(master_results, archive: Path, parameter_set: str, result: Pa
     worst = largest_difference(master_results(archive, parameter_set), theirs)
     assert worst["ratio"] <= 1.0, \
         f"{result.name}: {worst['where']} differs beyond {ATOL} + {RTOL} |value| ({worst})"
-    for other in PARAMETER_SETS:
+    for other in PAPER_PARAMETER_SETS:
         if other != parameter_set:
             assert largest_difference(master_results(archive, other), theirs)["abs"] > 1e-4
     # The figure of the README's table (pytest -s shows it).
@@ -296,7 +296,8 @@ def test_the_command_line_runs_the_archive_and_agrees_with_our_master(
 
 
 @FMU_FORMS
-@pytest.mark.parametrize("parameter_set", [None, *PARAMETER_SETS])
+# The paper's sets; the others differ in values only.
+@pytest.mark.parametrize("parameter_set", [None, *PAPER_PARAMETER_SETS])
 @pytest.mark.parametrize("controller", list(CONTROLLERS))
 def test_the_python_api_runs_each_variant_and_agrees_with_our_master(
         oms_python, master_results, tmp_path, controller, parameter_set, fmus):

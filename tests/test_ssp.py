@@ -27,7 +27,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from lxml import etree
 
-from auvmslib.interface import CONNECTIONS, CONTROLLERS, system_components
+from auvmslib.interface import (CONFIGURATIONS, CONNECTIONS, CONTROLLERS, PARAMETER_SETS,
+                                system_components)
 from auvmslib.plant import PlantSettings
 from cli_helpers import rezip
 from orchestration import build, interrupt
@@ -65,18 +66,23 @@ class StubTrajectory(AuvmsSlave):
 
 STUB_CONTROLLER = '''
 from auvmsfmi.slave import AuvmsSlave
+from auvmslib.control import NOMINAL_MODEL_PARAMETERS
 from auvmslib.interface import parameter_variable, signal_variables
+from auvmslib.parameters import PlantParameters
 from auvmslib.signals import CONTROLLER_INPUTS, CONTROLLER_OUTPUTS
 
 class StubController(AuvmsSlave):
-    """Stand-in with the controllers' interface: a PD law on the vehicle position."""
+    """Stand-in with the controllers' interface (the contract's nominal-model parameters
+    included): a PD law on the vehicle position."""
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         for spec in (*signal_variables(CONTROLLER_INPUTS, "input"),
                      *signal_variables(CONTROLLER_OUTPUTS, "output"),
                      parameter_variable("model_scale", 1.0, "1"),
                      parameter_variable("kp", 40.0, "N/m"),
-                     parameter_variable("fail_from", 1e9, "s")):
+                     parameter_variable("fail_from", 1e9, "s"),
+                     *(parameter_variable(name, float(getattr(PlantParameters(), name)))
+                       for name in NOMINAL_MODEL_PARAMETERS)):
             self.declare(spec)
     def initial_outputs(self):
         return self._control()
@@ -180,11 +186,10 @@ def test_every_ssd_and_ssv_validates_and_the_archive_holds_what_it_references(st
         names = set(archive.namelist())
         ssds = _archive_xml(archive, ".ssd")
         ssvs = _archive_xml(archive, ".ssv")
-    assert [n for n, _ in ssds] == ["SystemStructure.ssd", "nominal.ssd", "paper.ssd"]
-    assert sorted(n for n, _ in ssvs) == ["resources/controller.nominal.ssv",
-                                          "resources/controller.paper.ssv",
-                                          "resources/plant.nominal.ssv",
-                                          "resources/plant.paper.ssv"]
+    assert [n for n, _ in ssds] == ["SystemStructure.ssd",
+                                   *(f"{s}.ssd" for s in PARAMETER_SETS)]
+    assert sorted(n for n, _ in ssvs) == sorted(f"resources/{c}.{s}.ssv" for s in PARAMETER_SETS
+                                                for c in ("controller", "plant"))
     for name, root in ssds:
         validate_against_schema(root, "ssd", name)
         referenced = {e.get("source") for e in root.iter(f"{{{NS['ssd']}}}Component",
@@ -192,7 +197,7 @@ def test_every_ssd_and_ssv_validates_and_the_archive_holds_what_it_references(st
         assert referenced <= names, f"{name} references {referenced - names}"
     for name, root in ssvs:
         validate_against_schema(root, "ssv", name)
-    assert names == {"SystemStructure.ssd", "nominal.ssd", "paper.ssd",
+    assert names == {"SystemStructure.ssd", *(f"{s}.ssd" for s in PARAMETER_SETS),
                      *(n for n, _ in ssvs), "resources/StubTrajectory.fmu",
                      "resources/StubController.fmu", "resources/AuvmsPlant.fmu"}
 
@@ -335,7 +340,7 @@ def test_a_variant_of_the_fmus_gets_archives_built_and_rebuilt_when_stale(tmp_pa
     empty = builder.FmuVariant("none", tmp_path / "none")
     ssp_dir = tmp_path / "ssp"
     built = builder.build_ssps(directory=ssp_dir, variants=(copy, part, empty))
-    assert [p.name for p in built] == [*(f"auvms_{c}_copy.ssp" for c in CONTROLLERS),
+    assert [p.name for p in built] == [*(f"auvms_{c}_copy.ssp" for c in CONFIGURATIONS),
                                        "auvms_rsiflc_part.ssp"]
     log = capsys.readouterr().err
     assert "[build] auvms_rsiflc_part.ssp" in log
@@ -385,8 +390,8 @@ def test_the_real_archives_validate(controller, tmp_path):
             build.build_fmu(component.model.name)
     target = builder.write_ssp(tmp_path / f"auvms_{controller}.ssp", f"auvms_{controller}", "x",
                                builder.system_fmus(controller))
-    for ssd, sets in (("SystemStructure.ssd", ["paper"]), ("paper.ssd", ["paper"]),
-                      ("nominal.ssd", ["nominal"])):
+    for ssd, sets in (("SystemStructure.ssd", ["paper"]),
+                      *((f"{s}.ssd", [s]) for s in PARAMETER_SETS)):
         with SspSystem(target, ssd) as system:
             assert system.parameter_set_names == sets
             assert system.step_size == 0.01 and system.stop_time == 180.0

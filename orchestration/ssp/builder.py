@@ -1,10 +1,12 @@
-"""Build step for the SSP systems: build/ssp/auvms_<controller>.ssp, one per controller, on the
-pythonfmu FMUs of build/fmus/, and auvms_<controller>_native.ssp on the native FMUs of
-build/fmus/native/ when those are built. A variant of the FMUs (FmuVariant) is a folder of
+"""Build step for the SSP systems: build/ssp/auvms_<system>.ssp, one per configuration (each
+controller, and a controller with values of its own such as pid_tuned), on the pythonfmu FMUs
+of build/fmus/, and auvms_<system>_native.ssp on the native FMUs of build/fmus/native/ when
+those are built. A variant of the FMUs (FmuVariant) is a folder of
 <ModelName>.fmu files and a name; write_ssp and build_ssp take any.
 
 Each archive holds the three FMUs under resources/, the parameter sets of ssp/parameter_sets/
-(copied to resources/<component>.<set>.ssv) and these system descriptions (SSP 1.0), written
+(copied to resources/<component>.<set>.ssv; a configuration's parameters appended to each
+controller set) and these system descriptions (SSP 1.0), written
 so that our master, libcosim and OMSimulator (command line and Python API) run the archive as
 it is:
   SystemStructure.ssd  named <system>: binds the default set (DEFAULT_PARAMETER_SET, the
@@ -39,8 +41,9 @@ from pathlib import Path
 from fmpy import read_model_description
 from lxml import etree
 
-from auvmslib.interface import (CONNECTIONS, CONTROLLERS, DEFAULT_EXPERIMENT,
-                                DEFAULT_PARAMETER_SET, PARAMETER_SETS, system_components)
+from auvmslib.interface import (CONFIGURATIONS, CONNECTIONS, CONTROLLER_COMPONENT,
+                                DEFAULT_EXPERIMENT, DEFAULT_PARAMETER_SET, PARAMETER_SETS,
+                                system_components)
 
 from orchestration.errors import SspBuildError, SspError
 from orchestration.paths import (FMU_DIR, NATIVE_FMU_DIR, PARAMETER_SET_DIR, PROJECT_ROOT,
@@ -66,7 +69,8 @@ class FmuVariant:
     fmu_dir: Path
 
     def fmus(self, controller: str) -> dict[str, Path]:
-        """Component name -> FMU of the system with `controller`, in SSD order."""
+        """Component name -> FMU of the system of the configuration `controller`, in SSD
+        order."""
         return {c.name: self.fmu_dir / f"{c.model.name}.fmu"
                 for c in system_components(controller)}
 
@@ -249,13 +253,27 @@ def _xml_bytes(root) -> bytes:
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
+def _configured_set(data: bytes, configuration) -> bytes:
+    """A controller's parameter set (.ssv bytes) with the configuration's parameters
+    appended (auvmslib.interface.Configuration.parameters, Reals)."""
+    if not configuration:
+        return data
+    root = etree.fromstring(data)
+    parameters = root.find("ssv:Parameters", NS)
+    for name, value in configuration:
+        _element(_element(parameters, "ssv:Parameter", name=name), "ssv:Real", value=repr(value))
+    etree.indent(root, space="  ")
+    return _xml_bytes(root)
+
+
 def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[str, Path],
               parameter_set_dir: Path = PARAMETER_SET_DIR,
               default_set: str = DEFAULT_PARAMETER_SET,
               foreign: frozenset[str] = frozenset(),
-              left_out: dict[str, list[str]] | None = None) -> Path:
+              left_out: dict[str, list[str]] | None = None, configuration=()) -> Path:
     """Write the archive `target` for the components `fmus` (name -> FMU file), its
-    SystemStructure.ssd binding `default_set`. The FMUs of the components in `foreign` are a
+    SystemStructure.ssd binding `default_set`; the controller's parameter sets get the
+    `configuration`'s (name, value) pairs. The FMUs of the components in `foreign` are a
     user's: they get the parameters of each set that they have, and the rest are left out
     (recorded in `left_out`, if given: '<component>.<set>' -> parameter names)."""
     missing = [str(p) for p in fmus.values() if not p.is_file()]
@@ -284,6 +302,8 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
         for name in names:
             if name not in parameter_names.setdefault(binding.component, []):
                 parameter_names[binding.component].append(name)
+    if configuration:
+        parameter_names.setdefault(CONTROLLER_COMPONENT, []).extend(n for n, _ in configuration)
     set_names = list(dict.fromkeys(b.name for b in parameter_set_sources(fmus, parameter_set_dir)))
     if set_names and default_set not in set_names:
         raise SspBuildError(f"{system_name}: the default parameter set '{default_set}' has no "
@@ -297,7 +317,10 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
                             [b for b in bindings if b.name == set_name], parameter_names)
         validate_against_schema(root, "ssd", f"{system_name}/{file_name}")
         files[file_name] = _xml_bytes(root)
-    files.update(set_files)
+    for binding in bindings:
+        data = set_files[binding.resource]
+        files[binding.resource] = _configured_set(data, configuration) \
+            if binding.component == CONTROLLER_COMPONENT else data
     for fmu in fmus.values():
         files[f"resources/{fmu.name}"] = fmu.read_bytes()
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -313,8 +336,9 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
 
 
 # -- the build step --------------------------------------------------------------------------
-def input_digest(fmus: dict[str, Path], parameter_set_dir: Path = PARAMETER_SET_DIR) -> str:
-    digest = hashlib.sha256()
+def input_digest(fmus: dict[str, Path], parameter_set_dir: Path = PARAMETER_SET_DIR,
+                 configuration=()) -> str:
+    digest = hashlib.sha256(repr(tuple(configuration)).encode())
     for source in (Path(__file__), Path(__file__).with_name("format.py")):
         digest.update(source.read_bytes())
     for component, fmu in fmus.items():
@@ -330,36 +354,39 @@ def _stamp(target: Path) -> Path:
 
 def build_ssp(controller: str, variant: FmuVariant = PYTHONFMU, directory: Path = SSP_DIR,
               force: bool = False, quiet: bool = False) -> Path:
-    """Build directory/<system>.ssp, the system with `controller` on the FMUs of `variant`,
-    unless it is up to date."""
+    """Build directory/<system>.ssp, the system of the configuration `controller` on the FMUs
+    of `variant`, unless it is up to date."""
     name, fmus = variant.system_name(controller), variant.fmus(controller)
+    system = CONFIGURATIONS[controller]
     target = directory / f"{name}.ssp"
     missing = variant.missing(controller)
     if missing:
         raise SspBuildError(f"{target.name} needs FMUs that are not built: "
                             f"{', '.join(map(str, missing))}")
-    digest = input_digest(fmus)
+    digest = input_digest(fmus, configuration=system.parameters)
     stamp = _stamp(target)
     if not force and target.is_file() and stamp.is_file() and stamp.read_text() == digest:
         return target
     if not quiet:
         print(f"[build] {target.name}", file=sys.stderr, flush=True)
-    form = f" ({variant.name} FMUs)" if variant.name else ""
+    form = ", ".join(([system.label] if system.parameters else []) +
+                     ([f"{variant.name} FMUs"] if variant.name else []))
     write_ssp(target, name, f"AUVMS task-space tracking with the "
-                            f"{CONTROLLERS[controller].model.name}{form}", fmus)
+                            f"{system.controller.model.name}" + (f" ({form})" if form else ""),
+              fmus, configuration=system.parameters)
     stamp.write_text(digest)
     return target
 
 
 def build_ssps(force: bool = False, quiet: bool = False, directory: Path = SSP_DIR,
                variants: tuple[FmuVariant, ...] = (PYTHONFMU, NATIVE)) -> list[Path]:
-    """Build the system of every controller of the registry on the first variant (its FMUs
-    must be built) and on each further variant whose FMUs of that system are all built (the
-    native FMUs exist only once built)."""
+    """Build the system of every configuration on the first variant (its FMUs must be built)
+    and on each further variant whose FMUs of that system are all built (the native FMUs
+    exist only once built)."""
     built = [build_ssp(controller, variants[0], directory, force, quiet)
-             for controller in CONTROLLERS]
+             for controller in CONFIGURATIONS]
     for variant in variants[1:]:
-        for controller in CONTROLLERS:
+        for controller in CONFIGURATIONS:
             missing = variant.missing(controller)
             if not missing:
                 built.append(build_ssp(controller, variant, directory, force, quiet))
