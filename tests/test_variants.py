@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from lxml import etree
 
+from auvmslib.interface import CONFIGURATIONS, PAPER_PARAMETER_SETS
 from cli_helpers import main_in_process
 from orchestration.native_build import native_fmu_path
 from orchestration.paths import fmu_path
@@ -83,8 +84,9 @@ def test_a_native_controller_swapped_into_a_python_run_matches_the_stock_one(
     bit-identical), appears in the tables and the report, and its file is only read."""
     before = _digest(NATIVE_PID)
     out = tmp_path / "out"
-    result = cli(capsys, monkeypatch, tmp_path, "-c", "pid", "--variant", "python", "--fmu",
-                 f"controller={NATIVE_PID}", "--stop-time", "2", "-j", "1", "-o", out, "-q")
+    result = cli(capsys, monkeypatch, tmp_path, "-c", "pid", "-s", "paper", "--variant",
+                 "python", "--fmu", f"controller={NATIVE_PID}", "--stop-time", "2", "-j", "1",
+                 "-o", out, "-q")
     assert result.returncode == 0, result.stderr
     assert _digest(NATIVE_PID) == before
     stock, swapped = _rows(out / "pid.csv"), _rows(out / "PidController.csv")
@@ -104,8 +106,8 @@ def test_the_variants_give_the_same_run_and_say_which_ran(tmp_path, capsys, monk
     outputs = {}
     for variant in ("native", "python"):
         outputs[variant] = out = tmp_path / variant
-        result = cli(capsys, monkeypatch, tmp_path, "-c", "rsiflc", "--variant", variant,
-                     "--stop-time", "1", "-o", out, "-q")
+        result = cli(capsys, monkeypatch, tmp_path, "-c", "rsiflc", "-s", "paper", "--variant",
+                     variant, "--stop-time", "1", "-o", out, "-q")
         assert result.returncode == 0, result.stderr
         assert json.loads((out / "metrics.json").read_text())["fmus"]["variant"] == variant
     assert _rows(outputs["native"] / "rsiflc.csv") == _rows(outputs["python"] / "rsiflc.csv")
@@ -115,10 +117,11 @@ def test_the_variants_give_the_same_run_and_say_which_ran(tmp_path, capsys, monk
 
 @pytest.mark.parametrize("variant", ["native", "python"])
 def test_both_variants_pass_the_regression_check(tmp_path, capsys, monkeypatch, variant):
-    """The references hold for either form, the chattering nominal SMC statistically."""
+    """The references hold for either form, the chattering nominal SMC statistically: every
+    system (CONFIGURATIONS) in both referenced sets."""
     result = cli(capsys, monkeypatch, tmp_path, "regress", "--variant", variant, "-q")
     assert result.returncode == 0, result.stdout
-    assert result.stdout.count(": ok") == 8
+    assert result.stdout.count(": ok") == len(CONFIGURATIONS) * len(PAPER_PARAMETER_SETS)
     assert result.stdout.splitlines()[0].startswith(
         f"regress: the {'native C' if variant == 'native' else 'pythonfmu'} FMUs")
 
@@ -158,8 +161,8 @@ def test_parameters_a_user_fmu_lacks_are_left_out_and_said(tmp_path, capsys, mon
     that parameter: the run goes on, and says so."""
     mine = edited_fmu(NATIVE_PID, tmp_path / "Mine.fmu", rename("model_scale", "scale"))
     out = tmp_path / "out"
-    result = cli(capsys, monkeypatch, tmp_path, "--fmu", f"controller={mine}", "--stop-time",
-                 "1", "-o", out)
+    result = cli(capsys, monkeypatch, tmp_path, "--fmu", f"controller={mine}", "-s", "paper",
+                 "--stop-time", "1", "-o", out)
     assert result.returncode == 0, result.stderr
     note = ("system 'PidController': the controller's FMU has no parameter model_scale of the "
             "'paper' set; left out")
