@@ -142,10 +142,14 @@ def install() -> None:
 
 
 def finish(code: int) -> int:
-    """The work is done and `code` is its exit code: block the signals, so that one that
-    comes while the interpreter shuts down (which restores their default actions) does not
-    end the process with a signal's status. Returns code."""
-    signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+    """The work is done and `code` is its exit code: ignore the signals, so that one that
+    comes while the interpreter shuts down does not end the process with a signal's status.
+    Ignored for the whole process: blocking them would hold only in this thread, and the
+    interpreter's shutdown gives other threads' signals their default action (it restores
+    SIG_DFL for every signal with a Python handler, but leaves SIG_IGN as it is). Returns
+    code."""
+    for signum in SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
     return code
 
 
