@@ -14,7 +14,7 @@ import zipfile
 import pytest
 
 from auvmslib.interface import DEFAULT_PARAMETER_SET, PAPER_PARAMETER_SETS
-from native_systems import libcosim_plant_outputs
+from native_systems import libcosim_values
 from orchestration.paths import ssp_path
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
@@ -35,7 +35,7 @@ def test_libcosim_and_our_master_agree_on_a_20_s_run(tmp_path, controller, ssd, 
     folder = tmp_path / controller
     with zipfile.ZipFile(ssp_path(controller)) as archive:
         archive.extractall(folder)
-    theirs = libcosim_plant_outputs(folder, ssd, STEPS)
+    theirs = libcosim_values(folder, ssd, STEPS)
     with SspSystem(folder, ssd) as system:
         assert system.parameter_set_names == [parameter_set]
         ours = simulate(system, stop_time=STOP_TIME, progress=False)[-1]

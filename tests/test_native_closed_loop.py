@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from auvmslib.interface import CONTROLLERS, PAPER_PARAMETER_SETS
-from native_systems import compared_run, metric, native_archive
+from native_systems import compared_run, metric
 from orchestration.paths import REFERENCE_DIR, ssp_path
 from orchestration.regression import STATISTICAL, STATISTICAL_METRICS, STATISTICAL_TOLERANCE, \
     load_reference
@@ -35,10 +35,9 @@ CASES = [(controller, scenario) for scenario in PAPER_PARAMETER_SETS
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory) -> dict:
+def runs() -> dict:
     """(controller, scenario, form) -> compared_run, all computed at once."""
-    folder = tmp_path_factory.mktemp("native-ssp")
-    archives = {(c, "native"): native_archive(c, folder) for c in CONTROLLERS}
+    archives = {(c, "native"): ssp_path(c, "native") for c in CONTROLLERS}
     archives.update({(c, "pythonfmu"): ssp_path(c) for c in CONTROLLERS})
     with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
         futures = {(c, s, form): pool.submit(compared_run, archives[c, form], s, STOP_TIME)

@@ -26,10 +26,10 @@ from auvmslib.interface import CONTROLLERS as REGISTRY, MODELS
 from cosim_helpers import (BARE_ENVIRONMENT, CONTROLLER_STARTS, HOST_SOURCE, PLANT_STARTS,
                            CoSimulation, Instance, closed_loop, host_description, host_results,
                            merged, run_c_host, run_fmpy)
-from native_systems import libcosim_plant_outputs, native_archive
+from native_systems import libcosim_values
 from orchestration.native_build import (MINGW_INSTALL, WINDOWS_COMPILER, fmi2_headers,
                                         native_fmu_path)
-from orchestration.paths import BUILD_DIR
+from orchestration.paths import BUILD_DIR, ssp_path
 from orchestration.ssp.master import simulate
 from orchestration.ssp.reader import SspSystem
 
@@ -159,9 +159,9 @@ def test_the_win64_binaries_under_wine_agree_with_linux64(wine_host, c_host, out
 @pytest.mark.parametrize("controller", ["rsiflc", "smc"])
 def test_libcosim_runs_a_native_ssp_as_our_master(tmp_path, controller):
     folder = tmp_path / controller
-    with zipfile.ZipFile(native_archive(controller, tmp_path)) as archive:
+    with zipfile.ZipFile(ssp_path(controller, "native")) as archive:
         archive.extractall(folder)
-    theirs = libcosim_plant_outputs(folder, "paper.ssd", round(LIBCOSIM_STOP_TIME / 0.01))
+    theirs = libcosim_values(folder, "paper.ssd", round(LIBCOSIM_STOP_TIME / 0.01))
     with SspSystem(folder) as system:
         ours = simulate(system, parameter_set="paper", stop_time=LIBCOSIM_STOP_TIME,
                         progress=False)[-1]

@@ -9,7 +9,6 @@ real archives are checked too.
 from __future__ import annotations
 
 import io
-import json
 import math
 import re
 import shutil
@@ -31,6 +30,7 @@ from auvmslib.interface import (CONFIGURATIONS, CONNECTIONS, CONTROLLERS, PARAME
                                 system_components)
 from auvmslib.plant import PlantSettings
 from cli_helpers import rezip
+from native_systems import libcosim_values
 from orchestration import build, interrupt
 from orchestration.errors import SspBuildError, SspError, SspSimulationError, SspUnsupported
 from orchestration.paths import PARAMETER_SET_DIR
@@ -574,43 +574,12 @@ def test_progress_line_on_request_only(stub_ssp, capsys):
     assert quiet == ""
 
 
-LIBCOSIM_RUN = """
-import json, sys
-from fmpy import read_model_description
-from libcosimpy.CosimExecution import CosimExecution
-from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-from libcosimpy.CosimObserver import CosimObserver
-log_output_level(CosimLogLevel.ERROR)
-folder, ssd, steps = sys.argv[1], sys.argv[2], int(sys.argv[3])
-execution = CosimExecution.from_ssp_file(f"{folder}/{ssd}")
-observer = CosimObserver.create_last_value()
-execution.add_observer(observer)
-execution.step(steps)
-values = {}
-for component, fmu in (("plant", "AuvmsPlant"), ("controller", "StubController")):
-    index = execution.slave_index_from_instance_name(component)
-    for v in read_model_description(f"{folder}/resources/{fmu}.fmu").modelVariables:
-        if v.type == "Real" and v.causality in ("output", "parameter"):
-            values[f"{component}.{v.name}"] = observer.last_real_values(index, [v.valueReference])[0]
-print(json.dumps(values), flush=True)
-"""
-
-
-def _libcosim_values(folder: Path, ssd: str, steps: int) -> dict[str, float]:
-    """Run libcosim (libcosimpy) in a child process: pythonfmu FMUs and two hosts in one
-    process do not mix. Its teardown sometimes aborts after the values are printed, so the
-    values count, not the exit status."""
-    run = subprocess.run([sys.executable, "-c", LIBCOSIM_RUN, str(folder), ssd, str(steps)],
-                         capture_output=True, text=True, timeout=120)
-    lines = [line for line in run.stdout.splitlines() if line.startswith("{")]
-    assert lines, f"libcosim printed no values (exit {run.returncode}): {run.stderr[-2000:]}"
-    return json.loads(lines[-1])
-
-
 @pytest.mark.parametrize("ssd, parameter_set", [("SystemStructure.ssd", None),
                                                 ("paper.ssd", "paper")])
 def test_libcosim_runs_the_same_parameter_set_as_the_master(unpacked, ssd, parameter_set):
-    theirs = _libcosim_values(unpacked, ssd, steps=5)
+    theirs = libcosim_values(unpacked, ssd, steps=5,
+                             components={"plant": "AuvmsPlant", "controller": "StubController"},
+                             causalities=("output", "parameter"))
     with SspSystem(unpacked) as system:
         ours = simulate(system, parameter_set=parameter_set, stop_time=0.05, progress=False)[-1]
         values = system.parameter_values(parameter_set)
@@ -619,7 +588,7 @@ def test_libcosim_runs_the_same_parameter_set_as_the_master(unpacked, ssd, param
     assert theirs["controller.model_scale"] == values["controller.model_scale"]
     outputs = [k for k in theirs if k in ours.dtype.names]
     assert len(outputs) > 40
-    # Equal up to rounding: the plant's numpy arithmetic is not reproducible to the last bit
+    # Equal up to rounding: the plant's arithmetic is not reproducible to the last bit
     # across hosts (observed: 1-ulp differences in velocities after a few steps).
     assert np.allclose([ours[k] for k in outputs], [theirs[k] for k in outputs],
                        rtol=1e-12, atol=1e-15)

@@ -46,6 +46,9 @@
 
 #include "fmi2Functions.h"
 
+#define HOST_NAME "fmi2_host"
+#include "host_common.h"
+
 #define MAX_INSTANCES 32
 #define MAX_ITEMS 512
 #define MAX_TEXT 4096
@@ -104,17 +107,6 @@ typedef struct {
     double step;
     long steps;
 } System;
-
-static void fail(const char *format, ...)
-{
-    va_list args;
-    va_start(args, format);
-    fputs("fmi2_host: ", stderr);
-    vfprintf(stderr, format, args);
-    fputc('\n', stderr);
-    va_end(args);
-    exit(1);
-}
 
 static void copy_text(char *target, size_t size, const char *text)
 {

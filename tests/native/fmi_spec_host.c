@@ -18,20 +18,12 @@
 
 #include "fmi2Functions.h"
 
+#define HOST_NAME "fmi_spec_host"
+#include "host_common.h"
+
 #define MAX_TOKENS 16
 #define MAX_ITEMS 256
 #define SLOTS 8
-
-static void fail(const char *format, ...)
-{
-    va_list args;
-    va_start(args, format);
-    fputs("fmi_spec_host: ", stderr);
-    vfprintf(stderr, format, args);
-    fputc('\n', stderr);
-    va_end(args);
-    exit(1);
-}
 
 static void logger(fmi2ComponentEnvironment environment, fmi2String instance, fmi2Status status,
                    fmi2String category, fmi2String message, ...)
@@ -75,6 +67,18 @@ static size_t split(const char *token, char *storage, size_t storage_size, char 
          item = strtok_r(NULL, ",", &save))
         items[n++] = item;
     return n;
+}
+
+/* A value-reference list (a token of the script) into `vr`: vr, or NULL for @null. */
+static const fmi2ValueReference *value_references(const char *token, fmi2ValueReference *vr)
+{
+    char storage[65536];
+    char *items[MAX_ITEMS];
+    if (is_null(token))
+        return NULL;
+    for (size_t i = 0, k = split(token, storage, sizeof storage, items); i < k; i++)
+        vr[i] = (fmi2ValueReference)strtoul(items[i], NULL, 10);
+    return vr;
 }
 
 static unsigned char *from_hex(const char *hex, size_t *size)
@@ -179,9 +183,8 @@ static void run(Host *host, char **t, int n)
                || strcmp(command + 3, "String") == 0)) {
         NEED(3);
         size_t nvr = strtoul(t[1], NULL, 10);
-        fmi2ValueReference vr[MAX_ITEMS], *vrs = is_null(t[2]) ? NULL : vr;
-        for (size_t i = 0, k = vrs ? split(t[2], storage, sizeof storage, items) : 0; i < k; i++)
-            vr[i] = (fmi2ValueReference)strtoul(items[i], NULL, 10);
+        fmi2ValueReference vr[MAX_ITEMS];
+        const fmi2ValueReference *vrs = value_references(t[2], vr);
         fmi2Real reals[MAX_ITEMS];
         fmi2Integer integers[MAX_ITEMS];
         fmi2String strings[MAX_ITEMS];
@@ -210,9 +213,8 @@ static void run(Host *host, char **t, int n)
                || strcmp(command + 3, "String") == 0)) {
         NEED(3);
         size_t nvr = strtoul(t[1], NULL, 10);
-        fmi2ValueReference vr[MAX_ITEMS], *vrs = is_null(t[2]) ? NULL : vr;
-        for (size_t i = 0, k = vrs ? split(t[2], storage, sizeof storage, items) : 0; i < k; i++)
-            vr[i] = (fmi2ValueReference)strtoul(items[i], NULL, 10);
+        fmi2ValueReference vr[MAX_ITEMS];
+        const fmi2ValueReference *vrs = value_references(t[2], vr);
         char values_storage[65536];
         char *values[MAX_ITEMS];
         int given = !is_null(t[3]);

@@ -18,6 +18,9 @@
 
 #include "fmi2Functions.h"
 
+#define HOST_NAME "unload_host"
+#include "host_common.h"
+
 #define MAX_FMUS 8
 #define STEPS 10
 #define H 0.01
@@ -28,17 +31,6 @@ typedef struct {
     fmi2Component component;
     double time;
 } Fmu;
-
-static void fail(const char *format, ...)
-{
-    va_list args;
-    va_start(args, format);
-    fputs("unload_host: ", stderr);
-    vfprintf(stderr, format, args);
-    fputc('\n', stderr);
-    va_end(args);
-    exit(1);
-}
 
 static void logger(fmi2ComponentEnvironment environment, fmi2String instance, fmi2Status status,
                    fmi2String category, fmi2String message, ...)
