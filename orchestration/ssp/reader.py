@@ -43,6 +43,8 @@ from fmpy import platform as FMU_PLATFORM
 from fmpy import read_model_description, sharedLibraryExtension
 from lxml import etree
 
+from auvmslib.parameters import INT32_RANGE
+
 from orchestration import scratch
 from orchestration.errors import SspError, SspUnsupported
 from orchestration.ssp.format import (DEFAULT_SSD, FMU_COMPONENT_TYPE, NS, OSP_ANNOTATION_TYPE,
@@ -50,8 +52,6 @@ from orchestration.ssp.format import (DEFAULT_SSD, FMU_COMPONENT_TYPE, NS, OSP_A
                                       ssd_for_parameter_set, validate_against_schema)
 from orchestration.ssp.archive import Archive
 
-# fmi2Integer is a 32-bit int.
-INTEGER_RANGE = (-2**31, 2**31 - 1)
 EXTERNAL_SOURCES_HINT = "--allow-external-sources permits it"
 
 
@@ -76,7 +76,7 @@ class Variable:
     @property
     def integer_range(self) -> tuple[int, int]:
         """The values an Integer may take: the declared min..max within fmi2Integer's."""
-        low, high = INTEGER_RANGE
+        low, high = INT32_RANGE
         try:
             low = max(low, int(self.minimum)) if self.minimum is not None else low
             high = min(high, int(self.maximum)) if self.maximum is not None else high
@@ -120,7 +120,7 @@ def typed_value(variable: Variable, value, path: str):
             raise SspError(f"{path} is an Integer: {shown} is not a whole number")
         low, high = variable.integer_range
         if not low <= exact <= high:
-            origin = "fmi2Integer's range" if (low, high) == INTEGER_RANGE else \
+            origin = "fmi2Integer's range" if (low, high) == INT32_RANGE else \
                 "as its modelDescription declares"
             raise SspError(f"{path} = {shown} is out of range {low}..{high} ({origin})")
         return int(exact)

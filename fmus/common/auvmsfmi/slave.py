@@ -39,8 +39,8 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real
 
 from auvmslib.interface import DEFAULT_EXPERIMENT, MODELS, VariableSpec, fmu_variables
-from auvmslib.parameters import FINITE, NONNEGATIVE, POSITIVE, REQUIREMENT_TEXT, \
-    ParameterError
+from auvmslib.parameters import FINITE, INT32_RANGE, NONNEGATIVE, POSITIVE, \
+    REQUIREMENT_TEXT, ParameterError
 from auvmslib.signals import UNIT_DEFINITIONS
 
 # Prefixes of the messages the shim reads (the same strings in auvms_fmi2_shim.c): a refused
@@ -62,7 +62,6 @@ STEPPED_MODES = (STEP_COMPLETE, TERMINATED)  # the model exists
 # A communication point or the stop time matches the FMU's time within this relative
 # tolerance (of max(1, |t|)): a master's t_k = k h differs from a sum of steps by rounding.
 TIME_TOLERANCE = 1e-9
-INT32 = (-2**31, 2**31 - 1)
 
 # Tag of a saved FMU state: a state of another format, model or build is refused, not
 # misread.
@@ -102,8 +101,8 @@ class Variable:
     def __init__(self, spec: VariableSpec):
         self.name, self.type, self.causality = spec.name, spec.type, spec.causality
         self.requirement = spec.requirement
-        self.limits = (spec.minimum if spec.minimum is not None else INT32[0],
-                       spec.maximum if spec.maximum is not None else INT32[1])
+        self.limits = (spec.minimum if spec.minimum is not None else INT32_RANGE[0],
+                       spec.maximum if spec.maximum is not None else INT32_RANGE[1])
 
     def problem(self, value) -> str:
         """Why `value` (of this variable's Python type) cannot be this variable's ('' if it

@@ -25,6 +25,8 @@ FINITE = "finite"
 REQUIREMENT_TEXT = {POSITIVE: "a finite number > 0", NONNEGATIVE: "a finite number >= 0",
                     FINITE: "a finite number"}
 PASSIVE_SIGNS = "<= 0 (SNAME sign convention: added mass and damping are negative)"
+# fmi2Integer's range (a 32-bit int): what an Integer parameter can hold in an FMU.
+INT32_RANGE = (-2**31, 2**31 - 1)
 NO_YAW_LEVER = "> 0 when thruster_x = 0 (without a lever the thrusters cannot turn the vehicle)"
 
 
@@ -88,7 +90,7 @@ class PlantParameters:
                                          POSITIVE)
     max_substeps_per_step: int = param_field(
         10000, "", "most RK4 sub-steps in one communication step: a step that needs more fails "
-        "before integrating (the bound on the work of one step)", limits=(1, 2**31 - 1))
+        "before integrating (the bound on the work of one step)", limits=(1, INT32_RANGE[1]))
 
     # -- derived geometry (formulas of docs/parameters.md) -------------------------------------
     @property

@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING
 
 from . import noise
 from .dynamics import N_THRUSTERS, AuvmsDynamics, end_effector_kinematics
-from .parameters import NONNEGATIVE, PlantParameters, param_field, validate_fields, \
-    validate_parameters
+from .parameters import INT32_RANGE, NONNEGATIVE, PlantParameters, param_field, \
+    validate_fields, validate_parameters
 from .signals import MEASURED_QUANTITIES, THRUSTS, TORQUES, names
 
 if TYPE_CHECKING:  # the conveniences returning arrays import numpy when called: FMUs need none
@@ -43,7 +43,7 @@ STATE_NAMES = (("x", "y", "psi", "q1", "q2", "xdot", "ydot", "r", "dq1", "dq2")
 
 # The seeds an FMU accepts: the generator takes any integer, the FMUs the non-negative
 # fmi2Integers, so that a -1 meant as "random" (as in other tools) is refused, not a stream.
-SEED_LIMITS = (0, 2**31 - 1)
+SEED_LIMITS = (0, INT32_RANGE[1])
 
 
 class SimulationError(RuntimeError):
