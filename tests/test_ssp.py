@@ -33,7 +33,7 @@ from cli_helpers import rezip
 from native_systems import libcosim_values
 from orchestration import build, interrupt
 from orchestration.errors import SspBuildError, SspError, SspSimulationError, SspUnsupported
-from orchestration.paths import PARAMETER_SET_DIR
+from orchestration.paths import PARAMETER_SET_DIR, ssp_path
 from orchestration.ssp import archive, builder, master
 from orchestration.ssp.format import NS, ssd_for_parameter_set, validate_against_schema
 from orchestration.ssp.master import simulate, simulate_ssp
@@ -970,3 +970,43 @@ def test_an_fmu_error_during_the_run_names_component_and_time(stub_ssp):
                             progress=False)
         # the instances of the failed run were freed: the system runs again
         assert len(simulate(system, stop_time=0.02, progress=False)) == 3
+
+
+def test_systems_in_threads_load_their_libraries_one_at_a_time(monkeypatch):
+    """FMPy loads a library with os.chdir into its binaries folder and back, for the whole
+    process: two threads at once (Dask threads) could leave the process in a run's unzip folder,
+    deleted with the run (every later os.getcwd() failed)."""
+    import threading
+    import time
+    inside, most = [0], [0]
+    counting = threading.Lock()
+
+    class FMU2SlowLoad(FMU2Slave):     # FMPy picks the FMI version by the name
+        def __init__(self, **kwargs):
+            with counting:
+                inside[0] += 1
+                most[0] = max(most[0], inside[0])
+            time.sleep(0.05)             # the window in which another thread could chdir
+            super().__init__(**kwargs)
+            with counting:
+                inside[0] -= 1
+
+    monkeypatch.setattr(master, "FMU2Slave", FMU2SlowLoad)
+    working_dir = Path.cwd()
+    errors = []
+
+    def run():
+        try:
+            with SspSystem(ssp_path("pid", "native")) as system:
+                simulate(system, stop_time=0.09)
+        except Exception as error:       # reported by the assert below
+            errors.append(error)
+
+    threads = [threading.Thread(target=run) for _ in range(3)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert errors == []
+    assert most[0] == 1
+    assert Path.cwd() == working_dir

@@ -9,6 +9,7 @@ import os
 import tempfile
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -172,12 +173,14 @@ def test_local_and_dask_executions_give_identical_metrics(tmp_path, monkeypatch)
     results = {}
     study, specs = _study(*args, "-o", str(tmp_path / "local"))
     assert sweep_exec.run_study(study, specs, jobs=2, quiet=True).executed == 4
+    working_dir = Path.cwd()
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                       dashboard_address=None) as cluster:
         study, specs = _study(*args, "-o", str(tmp_path / "dask"))
         done = sweep_exec.run_study(study, specs, scheduler=cluster.scheduler_address,
                                     quiet=True)
         assert (done.executed, done.failed, done.interrupted) == (4, 0, False)
+    assert Path.cwd() == working_dir    # two threads loading FMUs left it in a deleted folder
     for where in ("local", "dask"):
         rows = read_rows(tmp_path / where)
         assert len(rows) == 4 and {r["status"] for r in rows} == {"ok"}

@@ -38,6 +38,7 @@ import ctypes
 import math
 import os
 import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable
@@ -367,13 +368,9 @@ class _Run:
 
     def _instantiate(self, component: Component) -> FMU2Slave:
         description = component.model_description
-        working_dir = os.getcwd()
         try:
-            fmu = FMU2Slave(guid=description.guid, unzipDirectory=str(component.unzip_dir),
-                            modelIdentifier=description.coSimulation.modelIdentifier,
-                            instanceName=component.name)
+            fmu = _load_library(component)
         except Exception as error:  # ctypes' OSError, or FMPy's Exception, naming the file
-            os.chdir(working_dir)   # FMPy 0.3 leaves it in the binaries' folder on failure
             library = f"binaries/{FMU_PLATFORM}/{component.model_name}{sharedLibraryExtension}"
             reason = " ".join(str(error).split())
             raise SspSimulationError(f"component '{component.name}' ({component.source}): "
@@ -468,6 +465,24 @@ class _Run:
         for index, (name, dtype, _) in enumerate(self.columns):
             result[name] = table[:, index].astype(dtype)
         return result
+
+
+# FMPy loads a library from inside its binaries folder: os.chdir there and back, which is
+# process-wide. Two threads loading at once (Dask threads share a process) can leave the
+# process in one FMU's unzip folder, which is deleted with its run.
+_LIBRARY_LOAD = threading.Lock()
+
+
+def _load_library(component: Component) -> FMU2Slave:
+    description = component.model_description
+    with _LIBRARY_LOAD:
+        working_dir = os.getcwd()
+        try:
+            return FMU2Slave(guid=description.guid, unzipDirectory=str(component.unzip_dir),
+                             modelIdentifier=description.coSimulation.modelIdentifier,
+                             instanceName=component.name)
+        finally:
+            os.chdir(working_dir)   # FMPy 0.3 leaves it in the binaries' folder on failure
 
 
 def _index(positions: list[int]) -> slice | np.ndarray:
