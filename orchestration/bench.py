@@ -25,7 +25,8 @@ the Fig. 15(a) study for the four controllers (`run.py sweep --preset kc
 -c rsiflc -c cflc -c smc -c pid`, 132 runs on all cores), each with --variant python and
 --variant native, interleaved; and one instrumented repetition of python and
 python-inprocess for a breakdown per communication step (plant integration, controller,
-trajectory, FMI calls and data exchange, master loop).
+trajectory, FMI calls and data exchange, master loop; an instrumented run steps in the
+master's Python loop, the others in its C loop, orchestration/ssp/stepper.c).
 
 It prints medians, the spread (min..max), real-time factors, the ratios (of the medians;
 paired per repetition, which cancels a drift of the machine's speed; of the fastest
@@ -327,7 +328,7 @@ def _print_report(report: dict) -> None:
                   f"{values['paired']:7.2f}  best {values['best']:7.2f}")
     for controller, rows in report.get("breakdown", {}).items():
         print(f"\nper communication step, {controller}, pythonfmu FMUs (µs; one instrumented "
-              "repetition):")
+              "repetition, in the master's Python loop):")
         for item, cosim_us, inprocess_us in rows:
             co = f"{cosim_us:9.1f}" if cosim_us is not None else " " * 9
             ip = f"{inprocess_us:9.1f}" if inprocess_us is not None else " " * 9

@@ -49,6 +49,7 @@ from auvmslib.interface import MODELS
 from orchestration.native_build import build_native_fmus, fmi2_headers
 from orchestration.paths import (FMU_DIR, LIBRARY_DIR, LIBRARY_PACKAGES, NATIVE_DIR,
                                  PROJECT_ROOT, fmu_path)
+from orchestration.ssp import stepper
 from orchestration.ssp.builder import build_ssps
 
 # Bundled into every FMU, identical for all of them (one module cache per process).
@@ -317,7 +318,7 @@ def build_fmu(model_name: str) -> Path:
 
 def build_all(force: bool = False, quiet: bool = False) -> list[Path]:
     """Build every stale FMU (all with force), the native FMUs (orchestration/native_build.py),
-    then the SSP archives that contain them (build/ssp/, orchestration/ssp/builder.py);
+    the master's C loop (orchestration/ssp/stepper.py), then the SSP archives that contain them (build/ssp/, orchestration/ssp/builder.py);
     returns the paths of all pythonfmu FMUs."""
     for model_name in FMU_SOURCES:
         if force or is_stale(model_name):
@@ -325,6 +326,7 @@ def build_all(force: bool = False, quiet: bool = False) -> list[Path]:
                 print(f"[build] {model_name}.fmu", file=sys.stderr, flush=True)
             build_fmu(model_name)
     build_native_fmus(force=force, quiet=quiet)
+    stepper.build_library(force=force)
     build_ssps(force=force, quiet=quiet)
     return [fmu_path(name) for name in FMU_SOURCES]
 

@@ -35,7 +35,7 @@ LAYERS = {
     # SSP systems: format, results; reader; master and builder.
     "orchestration.ssp": 11, "orchestration.ssp.format": 11, "orchestration.ssp.results": 11,
     "orchestration.ssp.archive": 11,
-    "orchestration.ssp.reader": 12,
+    "orchestration.ssp.reader": 12, "orchestration.ssp.stepper": 12,
     "orchestration.ssp.master": 13, "orchestration.ssp.builder": 13,
     "orchestration.native_codegen": 14, "orchestration.native_build": 14,
     "orchestration.build": 14, "orchestration.systems": 14,

@@ -34,7 +34,7 @@ from native_systems import libcosim_values
 from orchestration import build, interrupt
 from orchestration.errors import SspBuildError, SspError, SspSimulationError, SspUnsupported
 from orchestration.paths import PARAMETER_SET_DIR, ssp_path
-from orchestration.ssp import archive, builder, master
+from orchestration.ssp import archive, builder, master, stepper
 from orchestration.ssp.format import NS, ssd_for_parameter_set, validate_against_schema
 from orchestration.ssp.master import simulate, simulate_ssp
 from orchestration.ssp.reader import SspSystem, Variable, typed_value
@@ -1010,3 +1010,70 @@ def test_systems_in_threads_load_their_libraries_one_at_a_time(monkeypatch):
     assert errors == []
     assert most[0] == 1
     assert Path.cwd() == working_dir
+
+
+# -- the stepping loop in C (orchestration/ssp/stepper.c) ---------------------------------------
+def _python_loop(component, name, function):
+    """An instrument that changes nothing: an instrumented run steps in Python."""
+    return function
+
+
+def _both_loops(system, **options):
+    """The run through the C loop and through the Python loop: results, or the error."""
+    outcomes = []
+    for instrument in (None, _python_loop):
+        try:
+            outcomes.append(simulate(system, progress=False, instrument=instrument, **options))
+        except SspSimulationError as error:
+            outcomes.append(str(error))
+    return outcomes
+
+
+def test_the_build_makes_the_c_loop_the_masters():
+    assert stepper.library() is not None
+    assert stepper.library().auvms_stepper_digest().decode() == stepper.source_digest()
+
+
+@pytest.mark.parametrize("controller, variant, parameter_set, options", [
+    ("rsiflc", "native", "paper", {"stop_time": 6.0, "record_inputs": True}),
+    ("smc", "native", "initial_error", {"stop_time": 3.0, "output_interval": 7}),
+    ("pid", None, "paper", {"stop_time": 0.5, "record_inputs": True, "output_interval": 3}),
+])
+def test_the_c_loop_gives_the_python_loops_results_bit_for_bit(controller, variant,
+                                                               parameter_set, options):
+    path = ssp_path(controller, variant)
+    with SspSystem(path, ssd_for_parameter_set(path, parameter_set)) as system:
+        in_c, in_python = _both_loops(system, parameter_set=parameter_set, **options)
+    assert in_c.dtype == in_python.dtype and len(in_c) > 10
+    assert in_c.tobytes() == in_python.tobytes()
+
+
+def test_the_c_loop_applies_a_linear_transformation_as_python_does(unpacked):
+    _edit_ssd(unpacked, 'startConnector="thrust_cmd_1" endElement="plant" '
+                        'endConnector="thrust_cmd_1"/>',
+              'startConnector="thrust_cmd_1" endElement="plant" endConnector="thrust_cmd_1">'
+              '<ssc:LinearTransformation factor="0.3" offset="0.1"/></ssd:Connection>')
+    with SspSystem(unpacked) as system:
+        in_c, in_python = _both_loops(system, stop_time=0.05, record_inputs=True)
+    assert in_c.tobytes() == in_python.tobytes()
+    assert np.array_equal(in_c["plant.thrust_cmd_1"], 0.3 * in_c["controller.thrust_cmd_1"] + 0.1)
+
+
+def test_the_c_loop_fails_where_and_as_the_python_loop_does(stub_ssp, tmp_path):
+    with SspSystem(stub_ssp) as system:
+        in_c, in_python = _both_loops(system, parameters={"controller.fail_from": 0.025},
+                                      stop_time=0.05)
+    assert in_c == in_python == ("component 'controller' (StubController) failed in the step "
+                                 "from t = 0.03 s: stand-in failure requested from t = 0.025")
+    # an input refused by fmi2SetReal: an infinite thrust command
+    folder = tmp_path / "native"
+    with zipfile.ZipFile(ssp_path("pid", "native")) as archive:
+        archive.extractall(folder)
+    _edit_ssd(folder, 'startConnector="thrust_cmd_1" endElement="plant" '
+                      'endConnector="thrust_cmd_1"/>',
+              'startConnector="thrust_cmd_1" endElement="plant" endConnector="thrust_cmd_1">'
+              '<ssc:LinearTransformation factor="1e308" offset="1e308"/></ssd:Connection>')
+    with SspSystem(folder) as system:
+        in_c, in_python = _both_loops(system, parameter_set="paper", stop_time=1.0)
+    assert in_c == in_python
+    assert in_c.startswith("component 'plant' (AuvmsPlant) failed setting inputs at t = ")

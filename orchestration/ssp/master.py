@@ -20,13 +20,20 @@ inputs as set for the step that starts there. The order in which components step
 communication step does not affect the results. Multi-rate step hints (osp:StepSizeHint other
 than the step) raise SspUnsupported.
 
+The steps run in C (orchestration/ssp/stepper.c, built by orchestration/build.py) when a build
+of its current source is there and the run is not instrumented, in Python otherwise: the same
+FMI calls with the same arguments in the same order, hence the same results bit for bit. Through
+ctypes each FMI call costs the Python loop one to three microseconds, more than most calls of a
+native FMU take; the C loop brings the master to the native FMUs' own speed.
+
 Before anything is instantiated, plan_run() checks the request: the times (a step that fits
 the run a whole number of times), the size of the results table (at most MAX_RESULT_BYTES in
 memory: a run of 1e9 s is refused, not attempted), and every override (typed by its FMU
 variable, reader.typed_value; a parameter, or an input that no connection feeds).
 
-Stopping: the loop tests orchestration.interrupt.STOP once per communication step and ends the
-run with Interrupted when a signal asked for it (never inside an FMU's code). simulate() turns
+Stopping: the loop tests orchestration.interrupt.STOP once per communication step (the C loop
+once per chunk of steps of about CHUNK_S) and ends the run with Interrupted when a signal asked
+for it (never inside an FMU's code). simulate() turns
 SIGINT, SIGTERM and SIGHUP into such requests while it runs, unless its caller does already.
 
 Instrumentation: simulate(..., instrument=f) runs every FMI function of the stepping loop as
@@ -58,6 +65,7 @@ from fmpy.logging import addLoggerProxy
 
 from orchestration import interrupt
 from orchestration.errors import SspError, SspSimulationError, SspUnsupported
+from orchestration.ssp import stepper
 from orchestration.ssp.format import DEFAULT_SSD
 from orchestration.ssp.reader import Component, SspSystem, typed_value
 
@@ -65,6 +73,10 @@ from orchestration.ssp.reader import Component, SspSystem, typed_value
 EXCHANGED_TYPES = {"Real": (fmi2Real, np.float64), "Integer": (fmi2Integer, np.int32),
                    "Boolean": (fmi2Boolean, np.bool_)}
 PROGRESS_INTERVAL_S = 1.0
+# The C loop runs chunks of steps of about CHUNK_S wall time (a stop request waits for the
+# chunk to end), of at most MAX_CHUNK steps.
+CHUNK_S = 0.02
+MAX_CHUNK = 1 << 16
 # The results table a run may hold in memory (rows x columns x 8 bytes).
 MAX_RESULT_BYTES = 1 << 30
 # instrument(component name, FMI function name, function) -> the function the loop calls.
@@ -327,29 +339,11 @@ class _Run:
                 initialized.append(component)
             self._exchange(self.start)
             self._record(table, 0, self.start)
-            row, started, shown = 1, time.monotonic(), time.monotonic()
-            # Locals: this loop runs once per communication step.
-            start, step, n_steps, interval = self.start, self.step, self.n_steps, \
-                self.output_interval
-            step_calls, exchange, record = self.step_calls, self._exchange, self._record
-            stop = interrupt.STOP
-            for k in range(n_steps):
-                if stop.signal:
-                    raise interrupt.Interrupted(stop.signal)
-                t = start + k * step
-                for component, do_step, handle in step_calls:
-                    status = do_step(handle, t, step, fmi2True)
-                    if status > fmi2Warning:
-                        raise self._failure(component, f"in the step from t = {t!r} s",
-                                            FMICallException("fmi2DoStep", status))
-                t_next = start + (k + 1) * step
-                exchange(t_next)
-                if (k + 1) % interval == 0 or k + 1 == n_steps:
-                    record(table, row, t_next)
-                    row += 1
-                if self.progress and time.monotonic() - shown >= PROGRESS_INTERVAL_S:
-                    shown = time.monotonic()
-                    self._show_progress(t_next, shown - started)
+            started = time.monotonic()
+            if self.instrument is None and stepper.library() is not None:
+                self._step_in_c(table, started)
+            else:
+                self._step_in_python(table, started)
             if self.progress:
                 self._show_progress(self.start + self.n_steps * self.step,
                                     time.monotonic() - started, end="\n")
@@ -359,6 +353,95 @@ class _Run:
                 self._line_open = False
             self._free(initialized)
         return self._to_structured(table)
+
+    def _step_in_python(self, table: np.ndarray, started: float) -> None:
+        """The stepping loop (module docstring) in Python: the readable form, and the one an
+        instrumented run takes. stepper.c is the same loop, call for call."""
+        row, shown = 1, started
+        # Locals: this loop runs once per communication step.
+        start, step, n_steps, interval = self.start, self.step, self.n_steps, \
+            self.output_interval
+        step_calls, exchange, record = self.step_calls, self._exchange, self._record
+        stop = interrupt.STOP
+        for k in range(n_steps):
+            if stop.signal:
+                raise interrupt.Interrupted(stop.signal)
+            t = start + k * step
+            for component, do_step, handle in step_calls:
+                status = do_step(handle, t, step, fmi2True)
+                if status > fmi2Warning:
+                    raise self._failure(component, f"in the step from t = {t!r} s",
+                                        FMICallException("fmi2DoStep", status))
+            t_next = start + (k + 1) * step
+            exchange(t_next)
+            if (k + 1) % interval == 0 or k + 1 == n_steps:
+                record(table, row, t_next)
+                row += 1
+            if self.progress and time.monotonic() - shown >= PROGRESS_INTERVAL_S:
+                shown = time.monotonic()
+                self._show_progress(t_next, shown - started)
+
+    def _step_in_c(self, table: np.ndarray, started: float) -> None:
+        """The stepping loop in C (orchestration/ssp/stepper.c), in chunks of about CHUNK_S
+        between which it tests for a stop request and shows progress."""
+        loop = self._c_loop(table)
+        steps = stepper.library().auvms_steps
+        row, failure = ctypes.c_longlong(1), stepper.Failure()
+        k, chunk, shown = 0, 1, started
+        stop = interrupt.STOP
+        while k < self.n_steps:
+            if stop.signal:
+                raise interrupt.Interrupted(stop.signal)
+            end = min(self.n_steps, k + chunk)
+            began = time.monotonic()
+            if not steps(ctypes.byref(loop), self.start, self.step, k, end, self.n_steps,
+                         self.output_interval, ctypes.byref(row), ctypes.byref(failure)):
+                raise self._c_failure(failure)
+            now, k = time.monotonic(), end
+            if now - began < CHUNK_S / 2:
+                chunk = min(2 * chunk, MAX_CHUNK)
+            elif now - began > CHUNK_S:
+                chunk = max(1, chunk // 2)
+            if self.progress and now - shown >= PROGRESS_INTERVAL_S:
+                shown = now
+                self._show_progress(self.start + k * self.step, now - started)
+
+    def _c_loop(self, table: np.ndarray) -> stepper.Loop:
+        """stepper.c's Loop for this run: the bound FMI functions, the addresses of their
+        buffers' entries that each route, transformation and recorded column takes, and
+        `table`."""
+        def entry(buffers, kind, index):
+            return ctypes.addressof(buffers[kind]) + index * ctypes.sizeof(buffers[kind]._type_)
+
+        routes = [(entry(self.in_buffers, kind, index), entry(self.out_buffers, kind, int(source)),
+                   ctypes.sizeof(self.in_buffers[kind]._type_))
+                  for kind, route in self.routes.items() for index, source in enumerate(route)]
+        transforms = [(entry(self.in_buffers, "Real", index),
+                       entry(self.out_buffers, "Real", int(self.routes["Real"][index])),
+                       float(factor), float(offset))
+                      for index, factor, offset in self.transformed]
+        sides = {"out": self.out_buffers, "in": self.in_buffers}
+        recorded = [(entry(sides[side], kind, index), kind == "Real")
+                    for _, _, (side, kind, index) in self.columns[1:]]
+        transfers = [[(function, handle, references, count, window)
+                      for _, _, function, handle, references, count, window in calls]
+                     for calls in (self.get_calls, self.set_calls)]
+        return stepper.make_loop([(do_step, handle) for _, do_step, handle in self.step_calls],
+                                 *transfers, routes, transforms, recorded, table)
+
+    def _c_failure(self, failure: stepper.Failure) -> SspSimulationError:
+        """The error the Python loop raises for the call that failed in stepper.c."""
+        k, status = failure.k, failure.status
+        if failure.where == stepper.FAILED_STEP:
+            t = self.start + k * self.step
+            return self._failure(self.step_calls[failure.index][0],
+                                 f"in the step from t = {t!r} s",
+                                 FMICallException("fmi2DoStep", status))
+        reading = failure.where == stepper.FAILED_GET
+        component, name = (self.get_calls if reading else self.set_calls)[failure.index][:2]
+        action = "reading outputs" if reading else "setting inputs"
+        return self._failure(component, f"{action} {_moment(self.start + (k + 1) * self.step)}",
+                             FMICallException(name, status))
 
     def _call(self, component: Component, action: str, function, *args):
         try:
@@ -431,7 +514,7 @@ class _Run:
         if self.transformed:
             real_in, real_out = self.in_views["Real"], self.out_views["Real"]
             for index, factor, offset in self.transformed:
-                real_in[index] = factor * real_out[self.routes["Real"][index]] + offset
+                real_in[index] = factor * float(real_out[self.routes["Real"][index]]) + offset
         for component, name, function, handle, references, count, window in self.set_calls:
             status = function(handle, references, count, window)
             if status > fmi2Warning:
