@@ -1034,6 +1034,37 @@ def test_the_build_makes_the_c_loop_the_masters():
     assert stepper.library().auvms_stepper_digest().decode() == stepper.source_digest()
 
 
+@pytest.fixture
+def fresh_library_lookup():
+    """stepper.library() looked up again after the test (it is cached per process)."""
+    yield
+    stepper.library.cache_clear()
+
+
+@pytest.mark.parametrize("library", ["stale", "not a library", "missing"])
+def test_without_a_current_c_loop_the_master_steps_in_python(library, stub_ssp, tmp_path,
+                                                             monkeypatch, fresh_library_lookup):
+    with SspSystem(stub_ssp) as system:
+        expected = simulate(system, stop_time=0.05, progress=False)
+    if library == "stale":      # stepper.c changed since the build
+        monkeypatch.setattr(stepper, "source_digest", lambda: "0" * 64)
+    else:
+        junk = tmp_path / "auvms_stepper.so"
+        if library == "not a library":
+            junk.write_bytes(b"\x7fELF but not really")
+        monkeypatch.setattr(stepper, "LIBRARY", junk)
+    stepper.library.cache_clear()
+    assert stepper.library() is None
+    with SspSystem(stub_ssp) as system:
+        assert simulate(system, stop_time=0.05, progress=False).tobytes() == expected.tobytes()
+
+
+def test_the_c_loop_is_not_built_without_a_compiler(monkeypatch, tmp_path):
+    monkeypatch.setattr(stepper, "COMPILER", "no-such-cc")
+    monkeypatch.setattr(stepper, "LIBRARY", tmp_path / "auvms_stepper.so")
+    assert stepper.build_library() is None and not (tmp_path / "auvms_stepper.so").exists()
+
+
 @pytest.mark.parametrize("controller, variant, parameter_set, options", [
     ("rsiflc", "native", "paper", {"stop_time": 6.0, "record_inputs": True}),
     ("smc", "native", "initial_error", {"stop_time": 3.0, "output_interval": 7}),
