@@ -15,10 +15,10 @@ repetition runs every kind once, so that a drift of the machine's speed hits all
 - native:           the SSP system on the native C FMUs (auvms_<c>_native.ssp) through our
                     master;
 - native-libcosim:  the same native .ssp in libcosim (libcosimpy);
-- native-floor:     the native FMUs in the project's C host (tests/native/fmi2_host.c,
-                    compiled here with gcc): one C process calling fmi2DoStep, fmi2GetReal and
-                    fmi2SetReal directly, no Python; the floor of the native FMUs (it records
-                    the end effector every step, as a master records its outputs);
+- native-floor:     the native FMUs' own work: the time of their fmi2DoStep calls alone,
+                    summed, in the project's C host (tests/native/fmi2_host.c, compiled here
+                    with gcc; one C process, no Python), the floor of any master (the host's
+                    own exchange, one value per call, and CSV rows are not counted);
 then, whole processes, `python orchestration/run.py -q -o DIR` (the default run: every
 system in the conditions of the paper's claims, figures, reports; FMUs already built) and
 the Fig. 15(a) study for the four controllers (`run.py sweep --preset kc
@@ -218,8 +218,9 @@ def _measure_floor(ssp: Path, stop_time: float, breakdown: bool, host: str) -> d
                              text=True)
         if run.returncode != 0:
             raise RuntimeError(f"the C host failed: {run.stderr.strip()[-1500:]}")
-        step_us = next(float(line.split()[2]) for line in run.stdout.splitlines()
-                       if line.startswith("timing step "))
+        # "timing <instance> <µs per step in its fmi2DoStep>", then "timing step <µs>"
+        step_us = sum(float(line.split()[2]) for line in run.stdout.splitlines()
+                      if line.startswith("timing ") and not line.startswith("timing step "))
         steps = round(stop_time / system.step_size)
         last = results.read_text().strip().splitlines()[-1].split(",")
     return {"wall_s": step_us * steps * 1e-6, "steps": steps, "timers": {},
