@@ -36,11 +36,13 @@ import json
 import marshal
 import os
 import re
+import shutil
 import subprocess
 import sys
 import sysconfig
 import uuid
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -145,31 +147,52 @@ def _runtime_note() -> str:
             f"nothing else either: the binary names the interpreter itself.\n")
 
 
-def compile_shim(output: Path, runtime: dict[str, str]) -> None:
-    """Compile the shim into `output` for the Python `runtime` (as python_runtime())."""
+def compile_library(command: list[str], source: Path, output: Path) -> None:
+    """Run `command` (a C compiler writing `output` from `source`); a missing compiler or a
+    failed compile is a RuntimeError saying so, and leaves no `output`."""
     try:
-        result = subprocess.run(_shim_command(output, runtime), capture_output=True, text=True)
+        result = subprocess.run(command, capture_output=True, text=True)
     except FileNotFoundError:
-        raise RuntimeError("compiling the FMI shim needs gcc, which is not on PATH: install "
-                           "gcc (Debian: apt-get install gcc)") from None
+        raise RuntimeError(f"compiling {source.name} needs {command[0]}, which is not on PATH: "
+                           "install gcc (Debian: apt-get install gcc)") from None
     if result.returncode != 0:
         output.unlink(missing_ok=True)
-        raise RuntimeError(f"compiling {SHIM_SOURCE} failed:\n{result.stdout}{result.stderr}")
+        raise RuntimeError(f"compiling {source} failed:\n{result.stdout}{result.stderr}")
+
+
+def build_library(binary: Path, command: Callable[[Path], list[str]], source: Path) -> Path:
+    """Compile `source` into `binary` with command(output) unless the source and the command
+    are those of its last build (a .sha256 stamp beside it); a concurrent run never sees half
+    a library."""
+    stamp = binary.with_name(binary.name + ".sha256")
+    digest = hashlib.sha256(source.read_bytes() + " ".join(command(binary)).encode()).hexdigest()
+    if binary.exists() and stamp.exists() and stamp.read_text() == digest:
+        return binary
+    binary.parent.mkdir(parents=True, exist_ok=True)
+    partial = binary.with_name(f"{binary.name}.{os.getpid()}.partial")
+    compile_library(command(partial), source, partial)
+    os.replace(partial, binary)
+    stamp.write_text(digest)
+    return binary
+
+
+def compile_shim(output: Path, runtime: dict[str, str]) -> None:
+    """Compile the shim into `output` for the Python `runtime` (as python_runtime())."""
+    compile_library(_shim_command(output, runtime), SHIM_SOURCE, output)
 
 
 def build_shim() -> Path:
     """Compile the shim into build/native/ unless its source and command are unchanged."""
-    stamp = SHIM_BINARY.with_name(SHIM_BINARY.name + ".sha256")
-    command = _shim_command(SHIM_BINARY, python_runtime())
-    digest = hashlib.sha256(SHIM_SOURCE.read_bytes() + " ".join(command).encode()).hexdigest()
-    if SHIM_BINARY.exists() and stamp.exists() and stamp.read_text() == digest:
-        return SHIM_BINARY
-    NATIVE_DIR.mkdir(parents=True, exist_ok=True)
-    partial = SHIM_BINARY.with_name(f"{SHIM_BINARY.name}.{os.getpid()}.partial")
-    compile_shim(partial, python_runtime())
-    os.replace(partial, SHIM_BINARY)  # atomic: concurrent builds never see half a library
-    stamp.write_text(digest)
-    return SHIM_BINARY
+    return build_library(SHIM_BINARY, lambda output: _shim_command(output, python_runtime()),
+                         SHIM_SOURCE)
+
+
+def build_stepper() -> Path | None:
+    """Compile the master's C loop (orchestration/ssp/stepper.py) into build/native/ unless it
+    is current; None without a C compiler (the master then steps in Python)."""
+    if shutil.which(stepper.COMPILER) is None:
+        return None
+    return build_library(stepper.LIBRARY, stepper.compile_command, stepper.SOURCE)
 
 
 def _install_shim(fmu: Path, shim: Path) -> None:
@@ -326,7 +349,7 @@ def build_all(force: bool = False, quiet: bool = False) -> list[Path]:
                 print(f"[build] {model_name}.fmu", file=sys.stderr, flush=True)
             build_fmu(model_name)
     build_native_fmus(force=force, quiet=quiet)
-    stepper.build_library(force=force)
+    build_stepper()
     build_ssps(force=force, quiet=quiet)
     return [fmu_path(name) for name in FMU_SOURCES]
 

@@ -1062,7 +1062,7 @@ def test_without_a_current_c_loop_the_master_steps_in_python(library, stub_ssp, 
 def test_the_c_loop_is_not_built_without_a_compiler(monkeypatch, tmp_path):
     monkeypatch.setattr(stepper, "COMPILER", "no-such-cc")
     monkeypatch.setattr(stepper, "LIBRARY", tmp_path / "auvms_stepper.so")
-    assert stepper.build_library() is None and not (tmp_path / "auvms_stepper.so").exists()
+    assert build.build_stepper() is None and not (tmp_path / "auvms_stepper.so").exists()
 
 
 @pytest.mark.parametrize("controller, variant, parameter_set, options", [

@@ -1,6 +1,6 @@
-"""The master's stepping loop in C (orchestration/ssp/stepper.c): its build and its binding.
+"""The master's stepping loop in C (orchestration/ssp/stepper.c): its build command and binding.
 
-orchestration/build.py compiles stepper.c with gcc into build/native/ (build_library); the
+orchestration/build.py compiles stepper.c with gcc into build/native/ (build_stepper); the
 master (orchestration/ssp/master.py) runs its steps with it when a build of the current source
 is there (library()), and with its own Python loop otherwise or when a run is instrumented.
 Both loops make the same FMI calls with the same arguments in the same order, so they give the
@@ -11,9 +11,6 @@ from __future__ import annotations
 import ctypes
 import functools
 import hashlib
-import os
-import shutil
-import subprocess
 from pathlib import Path
 
 from fmpy import sharedLibraryExtension
@@ -59,29 +56,11 @@ def source_digest() -> str:
     return hashlib.sha256(SOURCE.read_bytes()).hexdigest()
 
 
-def _command(output: Path) -> list[str]:
+def compile_command(output: Path) -> list[str]:
+    """The compiler command that builds the loop into `output` (orchestration/build.py runs
+    it when the library is stale)."""
     return [COMPILER, *FLAGS, f'-DSTEPPER_DIGEST="{source_digest()}"', "-o", str(output),
             str(SOURCE)]
-
-
-def build_library(force: bool = False) -> Path | None:
-    """Compile stepper.c into LIBRARY unless it is current; None without a C compiler (the
-    master then steps in Python)."""
-    if shutil.which(COMPILER) is None:
-        return None
-    stamp = LIBRARY.with_name(LIBRARY.name + ".sha256")
-    digest = hashlib.sha256(" ".join(_command(LIBRARY)).encode()).hexdigest()
-    if not force and LIBRARY.exists() and stamp.exists() and stamp.read_text() == digest:
-        return LIBRARY
-    NATIVE_DIR.mkdir(parents=True, exist_ok=True)
-    partial = LIBRARY.with_name(f"{LIBRARY.name}.{os.getpid()}.partial")
-    result = subprocess.run(_command(partial), capture_output=True, text=True)
-    if result.returncode != 0:
-        partial.unlink(missing_ok=True)
-        raise RuntimeError(f"compiling {SOURCE} failed:\n{result.stdout}{result.stderr}")
-    os.replace(partial, LIBRARY)  # atomic: a concurrent run never loads half a library
-    stamp.write_text(digest)
-    return LIBRARY
 
 
 @functools.cache
