@@ -370,8 +370,7 @@ class _Run:
             for component, do_step, handle in step_calls:
                 status = do_step(handle, t, step, fmi2True)
                 if status > fmi2Warning:
-                    raise self._failure(component, f"in the step from t = {t!r} s",
-                                        FMICallException("fmi2DoStep", status))
+                    raise self._step_failure(component, t, status)
             t_next = start + (k + 1) * step
             exchange(t_next)
             if (k + 1) % interval == 0 or k + 1 == n_steps:
@@ -433,14 +432,21 @@ class _Run:
         """The error the Python loop raises for the call that failed in stepper.c."""
         k, status = failure.k, failure.status
         if failure.where == stepper.FAILED_STEP:
-            t = self.start + k * self.step
-            return self._failure(self.step_calls[failure.index][0],
-                                 f"in the step from t = {t!r} s",
-                                 FMICallException("fmi2DoStep", status))
-        reading = failure.where == stepper.FAILED_GET
-        component, name = (self.get_calls if reading else self.set_calls)[failure.index][:2]
-        action = "reading outputs" if reading else "setting inputs"
-        return self._failure(component, f"{action} {_moment(self.start + (k + 1) * self.step)}",
+            return self._step_failure(self.step_calls[failure.index][0],
+                                      self.start + k * self.step, status)
+        calls = self.get_calls if failure.where == stepper.FAILED_GET else self.set_calls
+        component, name = calls[failure.index][:2]
+        return self._transfer_failure(component, name, status, self.start + (k + 1) * self.step)
+
+    def _step_failure(self, component: Component, t: float, status: int) -> SspSimulationError:
+        return self._failure(component, f"in the step from t = {t!r} s",
+                             FMICallException("fmi2DoStep", status))
+
+    def _transfer_failure(self, component: Component, name: str, status: int,
+                          when: str | float) -> SspSimulationError:
+        """A failed fmi2Get<Type> (reading outputs) or fmi2Set<Type> (setting inputs)."""
+        action = "reading outputs" if name.startswith("fmi2Get") else "setting inputs"
+        return self._failure(component, f"{action} {_moment(when)}",
                              FMICallException(name, status))
 
     def _call(self, component: Component, action: str, function, *args):
@@ -507,8 +513,7 @@ class _Run:
         for component, name, function, handle, references, count, window in self.get_calls:
             status = function(handle, references, count, window)
             if status > fmi2Warning:
-                raise self._failure(component, f"reading outputs {_moment(when)}",
-                                    FMICallException(name, status))
+                raise self._transfer_failure(component, name, status, when)
         for in_view, out_view, route in self.route_views:
             in_view[:] = out_view[route]
         if self.transformed:
@@ -518,8 +523,7 @@ class _Run:
         for component, name, function, handle, references, count, window in self.set_calls:
             status = function(handle, references, count, window)
             if status > fmi2Warning:
-                raise self._failure(component, f"setting inputs {_moment(when)}",
-                                    FMICallException(name, status))
+                raise self._transfer_failure(component, name, status, when)
 
     def _record(self, table: np.ndarray, row: int, t: float) -> None:
         table[row, 0] = t
