@@ -253,10 +253,6 @@ def _sweep(args, chosen: dict[str, Path]) -> int:
     done = sweep_exec.run_study(study, specs, jobs=args.jobs, scheduler=args.scheduler,
                                 retry_failed=args.retry_failed, timeout=args.timeout,
                                 quiet=args.quiet)
-    if interrupt.STOP.signal:       # during the last run: every run is recorded
-        raise interrupt.Interrupted(interrupt.STOP.signal, f"the {done.executed} runs of this "
-                                    f"session are recorded in {done.table.path}; run the same "
-                                    "command again to write the summary")
     written = sweep_report.write_report(study, specs, done.table, study.folder, args.metric)
     summary = next(p for p in written if p.name == "summary.md")
     print(f"{summary}: {done.executed} runs executed ({done.failed} failed), {done.skipped} "

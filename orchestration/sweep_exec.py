@@ -364,13 +364,12 @@ class DaskExecutor:
 @dataclass
 class StudyRun:
     """What run_study did: the table of finished runs, the runs executed now (and how many
-    of them failed), the runs skipped as already finished, whether it was interrupted."""
+    of them failed), the runs skipped as already finished (a stop raises Interrupted)."""
 
     table: RunTable
     executed: int
     failed: int
     skipped: int
-    interrupted: bool = False     # kept for callers of the API: a stop now raises
 
     def succeeded(self, specs) -> int:
         """How many runs of `specs` the table holds as successful."""
@@ -480,12 +479,13 @@ def _run(study, specs, executor, retry_failed, quiet) -> StudyRun:
             finally:
                 events.close()
             progress.close()
+        interrupt.check()       # a stop during the last run: every run is recorded
     except (interrupt.Interrupted, KeyboardInterrupt) as stopped:
         progress.end_line()
         signum = stopped.signal if isinstance(stopped, interrupt.Interrupted) else 2
         raise interrupt.Interrupted(signum, f"{done} runs of this session are recorded in "
-                                    f"{table.path}; run the same command again to "
-                                    "resume") from None
+                                    f"{table.path}; run the same command again to resume "
+                                    "(and write the summary)") from None
     except BaseException:
         progress.end_line()
         raise

@@ -179,7 +179,7 @@ def test_local_and_dask_executions_give_identical_metrics(tmp_path, monkeypatch)
         study, specs = _study(*args, "-o", str(tmp_path / "dask"))
         done = sweep_exec.run_study(study, specs, scheduler=cluster.scheduler_address,
                                     quiet=True)
-        assert (done.executed, done.failed, done.interrupted) == (4, 0, False)
+        assert (done.executed, done.failed) == (4, 0)
     assert Path.cwd() == working_dir    # two threads loading FMUs left it in a deleted folder
     for where in ("local", "dask"):
         rows = read_rows(tmp_path / where)
