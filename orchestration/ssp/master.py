@@ -53,8 +53,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from fmpy import platform as FMU_PLATFORM
-from fmpy import sharedLibraryExtension
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2CallbackAllocateMemoryTYPE,
                        fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
@@ -456,14 +454,13 @@ class _Run:
             raise self._failure(component, action, error) from None
 
     def _instantiate(self, component: Component) -> FMU2Slave:
-        description = component.model_description
         try:
             fmu = _load_library(component)
         except Exception as error:  # ctypes' OSError, or FMPy's Exception, naming the file
-            library = f"binaries/{FMU_PLATFORM}/{component.model_name}{sharedLibraryExtension}"
             reason = " ".join(str(error).split())
             raise SspSimulationError(f"component '{component.name}' ({component.source}): "
-                                     f"cannot load {library}: {reason}") from None
+                                     f"cannot load {component.library.as_posix()}: {reason}"
+                                     ) from None
         try:
             fmu.instantiate(callbacks=self._callbacks)
         except Exception as error:  # FMPy raises plain Exception when instantiation fails

@@ -30,6 +30,7 @@ the next process). Each FMU must carry its binary for this platform.
 """
 from __future__ import annotations
 
+import functools
 import math
 import os
 import posixpath
@@ -158,6 +159,11 @@ class Component:
     def model_name(self) -> str:
         return self.model_description.coSimulation.modelIdentifier
 
+    @property
+    def library(self) -> Path:
+        """Its binary for this platform, relative to the unzip folder."""
+        return library_path(self.model_name)
+
     def variable(self, name: str, context: str) -> Variable:
         try:
             return self.variables[name]
@@ -198,8 +204,13 @@ def _reclaim_once() -> None:
         scratch.reclaim_temp_folders()
 
 
+def library_path(model_identifier: str) -> Path:
+    """An FMU's binary for this platform, relative to its unzip folder."""
+    return Path("binaries") / FMU_PLATFORM / f"{model_identifier}{sharedLibraryExtension}"
+
+
 def _check_binary(unzip_dir: Path, model_identifier: str, what: str) -> None:
-    binary = Path("binaries") / FMU_PLATFORM / f"{model_identifier}{sharedLibraryExtension}"
+    binary = library_path(model_identifier)
     if not (unzip_dir / binary).is_file():
         platforms = sorted(p.name for p in (unzip_dir / "binaries").glob("*") if p.is_dir()) \
             if (unzip_dir / "binaries").is_dir() else []
@@ -577,7 +588,7 @@ class SspSystem:
                     values[f"{component.name}.{name}"] = value
         return values
 
-    @property
+    @functools.cached_property
     def fed_inputs(self) -> dict[str, str]:
         """'component.input' -> 'component.output' of every connection."""
         return {f"{c.end_component}.{c.end_connector}": f"{c.start_component}.{c.start_connector}"
