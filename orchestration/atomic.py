@@ -35,11 +35,6 @@ AT_FDCWD = -100
 _SHOWN = 4      # foreign entries named in a refusal
 
 
-def sibling_path(path: Path, role: str) -> Path:
-    """A new hidden name next to `path`."""
-    return scratch.staging_name(path, role)
-
-
 def _entries(folder: Path) -> list[str]:
     """Every file and folder below `folder`, as relative POSIX paths (folders end in /)."""
     found = []
@@ -171,7 +166,7 @@ def write_atomic(path: Path, write: Callable[[Path], None]) -> Path:
     """write(temporary) a new file next to `path`, then rename it to `path`."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = sibling_path(path, "partial")
+    temporary = scratch.staging_name(path, "partial")
     try:
         write(temporary)
         os.replace(temporary, path)

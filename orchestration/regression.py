@@ -40,7 +40,7 @@ from auvmslib.interface import CONTROLLER_COMPONENT, PLANT_COMPONENT, TRAJECTORY
 
 from orchestration.atomic import write_text_atomic
 from orchestration.metrics import Results, Sampling, as_columns, controller_metrics
-from orchestration.ssp.results import csv_text, read_csv
+from orchestration.ssp.results import read_csv, write_csv
 
 REFERENCE_PERIOD = 1.0
 REFERENCE_COLUMNS = (
@@ -168,7 +168,7 @@ def write_reference(results: Results, scenario: str, controller: str, folder: Pa
                 "metrics": controller_metrics(results),
                 "comparison": ({"mode": POINTWISE} if sensitivity is None
                                else {"mode": STATISTICAL, "reason": sensitivity})}
-    write_text_atomic(csv_path, csv_text(table))
+    write_csv(table, csv_path)
     write_text_atomic(json_path, json.dumps(document, indent=2, allow_nan=False) + "\n")
     return json_path, csv_path
 

@@ -226,7 +226,7 @@ def selected(controllers: Sequence[str] | None, default: Sequence[str], variant:
                                  "or leave out the other")
             fmus = {**form.fmus(next(iter(CONTROLLERS))),
                     **{c: s.path for c, s in fixed.items()}, CONTROLLER_COMPONENT: swap.path}
-            plans[name] = (f"auvms_{name}" + (f"_{form.name}" if form.name else ""), fmus)
+            plans[name] = (form.system_name(name), fmus)
         foreign = frozenset(fixed)
         for name, (system_name, fmus) in plans.items():
             suffix = "".join(f"_{c}-{Path(fixed[c].path).stem}" for c in sorted(fixed))

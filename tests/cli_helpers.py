@@ -157,4 +157,3 @@ def fmu_entry(entry: str, change=None):
 
 
 PLANT_SOURCE = 'source="resources/AuvmsPlant.fmu"'
-PLANT_SET_SOURCE = 'source="resources/plant.paper.ssv"'

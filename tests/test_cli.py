@@ -107,19 +107,6 @@ def test_bad_requests_stop_with_one_line_and_exit_code_2(tmp_path, capsys, monke
     assert list((tmp_path / "t").iterdir()) == []
 
 
-def _edited_copy(tmp_path, edit) -> Path:
-    """A copy of the RSIFLC system whose system descriptions (.ssd) went through `edit`."""
-    source = ssp_path("rsiflc")
-    target = tmp_path / "edited.ssp"
-    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename.endswith(".ssd"):
-                data = edit(data.decode()).encode()
-            zout.writestr(item, data)
-    return target
-
-
 @pytest.mark.parametrize("edit, fragments", [
     (lambda ssd: ssd.replace('endConnector="x_m"', 'endConnector="x_measured"', 1),
      ["x_measured"]),
@@ -127,7 +114,7 @@ def _edited_copy(tmp_path, edit) -> Path:
 ])
 def test_broken_systems_stop_with_one_line_and_exit_code_2(tmp_path, capsys, monkeypatch, edit,
                                                            fragments):
-    broken = _edited_copy(tmp_path, edit)
+    broken = crafted_ssp(tmp_path / "edited.ssp", ssd=edit)
     assert_one_line_error(main_in_process(capsys, monkeypatch, tmp_path / "t", "--ssp", broken,
                                           "--stop-time", "0.9", "-o", tmp_path / "o", "-q"),
                           *fragments)

@@ -289,7 +289,8 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
     parameter_names: dict[str, list[str]] = {}
     bindings, set_files = [], {}
     left_out = {} if left_out is None else left_out
-    for binding in parameter_set_sources(fmus, parameter_set_dir):
+    sources = parameter_set_sources(fmus, parameter_set_dir)
+    for binding in sources:
         names, dropped, document = _read_parameter_set(
             binding, descriptions[binding.component], binding.component in foreign)
         if dropped:
@@ -304,7 +305,7 @@ def write_ssp(target: Path, system_name: str, description_text: str, fmus: dict[
                 parameter_names[binding.component].append(name)
     if configuration:
         parameter_names.setdefault(CONTROLLER_COMPONENT, []).extend(n for n, _ in configuration)
-    set_names = list(dict.fromkeys(b.name for b in parameter_set_sources(fmus, parameter_set_dir)))
+    set_names = list(dict.fromkeys(b.name for b in sources))
     if set_names and default_set not in set_names:
         raise SspBuildError(f"{system_name}: the default parameter set '{default_set}' has no "
                             f"files in {parameter_set_dir} (sets found: {', '.join(set_names)})")

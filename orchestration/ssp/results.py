@@ -28,13 +28,9 @@ def _csv_blocks(result: np.ndarray | Mapping[str, np.ndarray]) -> Iterator[str]:
         yield "".join(",".join(map(repr, row)) + "\n" for row in rows)
 
 
-def csv_text(result: np.ndarray | Mapping[str, np.ndarray]) -> str:
-    """`result` (the master's structured array, or a mapping column -> 1-D array) as CSV."""
-    return "".join(_csv_blocks(result))
-
-
 def write_csv(result: np.ndarray | Mapping[str, np.ndarray], path: str | Path) -> Path:
-    """Write csv_text(result) to `path`."""
+    """Write `result` (the master's structured array, or a mapping column -> 1-D array) to
+    `path` as CSV, atomically."""
     def write(temporary: Path) -> None:
         with open(temporary, "x", encoding="utf-8", newline="") as stream:
             for block in _csv_blocks(result):
@@ -43,7 +39,7 @@ def write_csv(result: np.ndarray | Mapping[str, np.ndarray], path: str | Path) -
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """The columns of a CSV of csv_text(), every one as float64."""
+    """The columns of a CSV of write_csv(), every one as float64."""
     with open(path, encoding="utf-8", newline="") as stream:
         header, *rows = list(csv.reader(stream))
     values = np.array(rows, dtype=float).reshape(len(rows), len(header))
