@@ -351,7 +351,8 @@ def read_study(folder: Path, metric: str = STUDY_METRIC) -> StudyResults | None:
     if not path.is_file():
         return None
     with path.open(encoding="utf-8", newline="") as stream:
-        rows = [r for r in csv.DictReader(stream) if r.get("key")]
+        # the latest row of each run: `sweep --retry-failed` appends a new row for the same key
+        rows = list({r["key"]: r for r in csv.DictReader(stream) if r.get("key")}.values())
     if not rows:
         return None
     stop = max(float(r["stop_time"]) for r in rows)

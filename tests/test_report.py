@@ -152,6 +152,20 @@ def test_a_study_is_read_from_its_runs_csv(tmp_path):
     assert report.read_studies(tmp_path) == {"report-kc": found}
 
 
+def test_a_retried_run_of_a_study_counts_once_as_its_latest_row(tmp_path):
+    folder = tmp_path / "report-kc"
+    folder.mkdir()
+    header = ["key", "system", "stop_time", "axis:Kc", "status", "wall_time_s",
+              claims.STUDY_METRIC]
+    rows = [["a", "rsiflc", "180.0", "5.0", "failed", "1.0", ""],
+            ["a", "rsiflc", "180.0", "5.0", "ok", "3.0", "0.001"]]   # --retry-failed
+    with (folder / "runs.csv").open("w", newline="") as stream:
+        csv.writer(stream).writerows([header, *rows])
+    found = report.read_study(folder)
+    assert found.values == {"rsiflc": {5.0: 0.001}}
+    assert (found.runs, found.failed, found.wall_time) == (1, 0, 3.0)
+
+
 def test_run_writes_the_conditions_side_by_side_with_the_claims(tmp_path):
     """Two conditions, two systems, 2 s: a folder per condition, the report in both forms
     with every figure inside the page, conditions.json, and the claims table."""
