@@ -22,7 +22,8 @@ import numpy as np
 
 from auvmslib import factories, linear_analysis, tuning
 from auvmslib.control import TaskControlSettings
-from auvmslib.interface import (CONFIGURATIONS, CONTROLLER_COMPONENT, INITIAL_ERROR,
+from auvmslib.interface import (CONFIGURATIONS, CONTROLLER_COMPONENT, DEFAULT_EXPERIMENT,
+                                INITIAL_ERROR,
                                 NOMINAL_SCENARIO, PAPER_NO_NOISE,
                                 PAPER_SCENARIO, PAPER_ZERO_MEAN_NOISE, PID_TUNED,
                                 PLANT_COMPONENT, RANDOM_MODEL, column, label)
@@ -30,10 +31,10 @@ from auvmslib.parameters import PlantParameters
 
 from orchestration.conditions import condition, short_name
 from orchestration.metrics import (JOINT_TORQUE_COMMANDS, PAPER_SAMPLING, PAPER_TABLE_IV,
-                                   THRUST_COMMANDS, as_columns, controller_metrics,
-                                   measured_error, true_error)
+                                   TABLE_IV_CONTROLLERS, THRUST_COMMANDS, as_columns,
+                                   controller_metrics, measured_error, true_error)
 
-STEP = 0.01
+STEP = DEFAULT_EXPERIMENT.step
 # The window in which convergence from an initial error is measured: the path's first
 # segment (its velocity jumps at 30 s).
 CONVERGENCE_WINDOW = 30.0
@@ -303,7 +304,7 @@ class StudyResults:
 
 # -- the claims ------------------------------------------------------------------------------
 REPRODUCED, PARTLY, NOT, NOT_TESTED = "reproduced", "partly", "not", "not tested"
-PAPER_FOUR = ("cflc", "pid", "smc", "rsiflc")
+PAPER_FOUR = TABLE_IV_CONTROLLERS     # the paper's four controllers, as in its Table IV
 RANGE_END_RATIO = 2.0   # a lag's range ends where the path error doubles (or at rest it is unstable)
 FLAT_RATIO = 1.5        # "similar performance": within this factor of the nominal point's
 ORDER_OF_1E3 = (5e-4, 5e-3)  # m: "in the range of 10^-3" (Fig. 13's text)
@@ -360,7 +361,8 @@ def _m(value: float | None) -> str:
     return f"{value:.2g}"
 
 
-def _g(value: float | None, digits: int = 3) -> str:
+def fmt(value: float | None, digits: int = 3) -> str:
+    """`digits` significant digits; "-" for a missing or non-finite value."""
     return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}g}"
 
 
@@ -471,9 +473,9 @@ def _pid_max_error(ev: Evidence):
     worst = max(me, key=me.get) == "pid"
     ours = (f"(a) PID ME {_m(ev.stat(PAPER_SCENARIO, 'pid', 'true', 'x', 'me'))} / "
             f"{_m(ev.stat(PAPER_SCENARIO, 'pid', 'true', 'y', 'me'))} m (x / y); Routh limit "
-            f"KP KD / KI = {_g(pid['inertia_limit'])} kg vs task inertia "
-            + " / ".join(_g(v) for v in ev.analysis["task_inertia_rest_eigenvalues"])
-            + f" kg; sampled loop grows at {_g(pid['sampled_rightmost']['0.8'][0])} 1/s")
+            f"KP KD / KI = {fmt(pid['inertia_limit'])} kg vs task inertia "
+            + " / ".join(fmt(v) for v in ev.analysis["task_inertia_rest_eigenvalues"])
+            + f" kg; sampled loop grows at {fmt(pid['sampled_rightmost']['0.8'][0])} 1/s")
     verdict = PARTLY if worst else NOT
     paper_me = PAPER_TABLE_IV["pid"]["x"]["me"]
     return ours, verdict, (f"PID is {'the worst' if worst else 'not the worst'}, but with the "
@@ -489,9 +491,9 @@ def _pid_gains(ev: Evidence):
     unstable = not any(paper["routh_stable"])
     stable = all(tuned["routh_stable"]) and tuned["sampled_rightmost"]["0.8"][0] < 0
     g = tuned["gains"]
-    ours = (f"paper's gains: Routh limit {_g(paper['inertia_limit'])} kg, both directions "
-            f"unstable; tuned (KP {_g(g['KP'])}, KI {_g(g['KI'])}, KD {_g(g['KD'])}): limit "
-            f"{_g(tuned['inertia_limit'])} kg, damping {_g(tuned['sampled_damping']['0.8'], 2)}")
+    ours = (f"paper's gains: Routh limit {fmt(paper['inertia_limit'])} kg, both directions "
+            f"unstable; tuned (KP {fmt(g['KP'])}, KI {fmt(g['KI'])}, KD {fmt(g['KD'])}): limit "
+            f"{fmt(tuned['inertia_limit'])} kg, damping {fmt(tuned['sampled_damping']['0.8'], 2)}")
     if ev.has(PAPER_NO_NOISE, PID_TUNED):
         ours += f", (b) x RMS {_m(ev.stat(PAPER_NO_NOISE, PID_TUNED))} m"
     verdict = REPRODUCED if unstable and stable else PARTLY
@@ -523,7 +525,7 @@ def _convergence(ev: Evidence):
 
 def _seconds(value: float | None) -> str:
     """A settling time: '1.7 s', or 'never' (within the window)."""
-    return "never" if value is None else f"{_g(value, 2)} s"
+    return "never" if value is None else f"{fmt(value, 2)} s"
 
 
 def _effort(ev: Evidence):
@@ -536,7 +538,7 @@ def _effort(ev: Evidence):
                      for s in ev.systems(c, ALL_SYSTEMS)}
         smoothest[c] = min((s for s in variation if s in PAPER_FOUR), key=variation.get)
         parts.append(f"{short_name(c)} thrust-command variation " + ", ".join(
-            f"{label(s)} {_g(v, 3)}" for s, v in variation.items()) + " N/s")
+            f"{label(s)} {fmt(v, 3)}" for s, v in variation.items()) + " N/s")
     wins = [c for c in conditions if smoothest[c] == "rsiflc"]
     below_smc = all(ev.extra(c, "rsiflc", "effort", "thrust_variation")
                     < ev.extra(c, "smc", "effort", "thrust_variation") for c in conditions)
@@ -559,9 +561,9 @@ def _vehicle(ev: Evidence):
     du = {s: ev.extra(c, s, "vehicle", "du_rms") for s in ev.systems(c, ALL_SYSTEMS)}
     dv = {s: ev.extra(c, s, "vehicle", "dv_rms") for s in ev.systems(c, ALL_SYSTEMS)}
     ours = (f"{short_name(c)} RMS du/dt, dv/dt (m/s2): " + ", ".join(
-        f"{label(s)} {_g(du[s], 2)}, {_g(dv[s], 2)}" for s in du) + "; u "
-        f"{_g(ev.extra(c, 'rsiflc', 'vehicle', 'u_min'), 2)}..{_g(ev.extra(c, 'rsiflc', 'vehicle', 'u_max'), 2)}, v "
-        f"{_g(ev.extra(c, 'rsiflc', 'vehicle', 'v_min'), 2)}..{_g(ev.extra(c, 'rsiflc', 'vehicle', 'v_max'), 2)} m/s (RSIFLC, Fig. 11)")
+        f"{label(s)} {fmt(du[s], 2)}, {fmt(dv[s], 2)}" for s in du) + "; u "
+        f"{fmt(ev.extra(c, 'rsiflc', 'vehicle', 'u_min'), 2)}..{fmt(ev.extra(c, 'rsiflc', 'vehicle', 'u_max'), 2)}, v "
+        f"{fmt(ev.extra(c, 'rsiflc', 'vehicle', 'v_min'), 2)}..{fmt(ev.extra(c, 'rsiflc', 'vehicle', 'v_max'), 2)} m/s (RSIFLC, Fig. 11)")
     others = [du[s] for s in PAPER_FOUR if s not in ("rsiflc", "pid")]
     distinct = du["rsiflc"] < 0.9 * min(others)
     smooth = du["rsiflc"] <= 1.1 * min(others)
@@ -629,8 +631,8 @@ def _lag_limited(ev: Evidence, key: str, claimed: float, name: str, unit: str = 
     linear limits with the default lags, without the motor lag and without any lag."""
     limits = ev.analysis["rsiflc_limits"]
     lag, motor, free = (limits[k][key] for k in ("default_lags", "no_motor_lag", "no_lags"))
-    ours = (f"linear limit at rest {name} < {_g(lag)}{unit} (default lags), < {_g(motor)}{unit} "
-            f"with T_motor = 0, < {_g(free)}{unit} without lags")
+    ours = (f"linear limit at rest {name} < {fmt(lag)}{unit} (default lags), < {fmt(motor)}{unit} "
+            f"with T_motor = 0, < {fmt(free)}{unit} without lags")
     def reaches(limit):
         return limit is None or limit >= claimed
     if reaches(lag):
@@ -639,7 +641,7 @@ def _lag_limited(ev: Evidence, key: str, claimed: float, name: str, unit: str = 
     where = ("the joint-motor lag alone" if reaches(motor) else
              "the lags together (joint motors, sensors, thrusters)" if reaches(free) else
              "not the lags alone")
-    return ours, verdict, (f"the range ends at about {_g(lag, 2)}{unit} instead of "
+    return ours, verdict, (f"the range ends at about {fmt(lag, 2)}{unit} instead of "
                            f"{claimed:g}{unit}; what ends it early is {where}, which the "
                            "paper does not state (our chosen values)")
 
@@ -668,7 +670,7 @@ def _lambda_claim(ev: Evidence):
                                             if v in (2.0, 5.0, 10.0, 15.0)) + " m RMS"
     lag = ev.analysis["rsiflc_limits"]["default_lags"]["Lambda"]
     return ours, PARTLY if verdict != REPRODUCED else verdict, (
-        f"A knee exists, but it falls at {_g(lag, 2)}, where the chosen lags put it, not at a "
+        f"A knee exists, but it falls at {fmt(lag, 2)}, where the chosen lags put it, not at a "
         "property of the law: " + why + ".")
 
 
@@ -741,7 +743,7 @@ def _stability(ev: Evidence):
 def lag_text(limit: float | None) -> str:
     """A joint-motor-lag limit: '0.086 s', 'unstable at any lag' (0), '> 1 s' (None)."""
     return "> 1 s" if limit is None else "unstable at any lag" if limit == 0 else \
-        f"{_g(limit, 2)} s"
+        f"{fmt(limit, 2)} s"
 
 
 def _coupling(ev: Evidence):
@@ -750,7 +752,7 @@ def _coupling(ev: Evidence):
     rows = ev.analysis["gain_coupling"]
     values = [r["Kc"] for r in rows if r["Kc"] is not None]
     ours = "Kc limit at rest: " + ", ".join(
-        f"{_g(r['Kc'], 2)} (Lambda {r['Lambda']:g}, Gamma {r['Gamma']:g})" for r in rows)
+        f"{fmt(r['Kc'], 2)} (Lambda {r['Lambda']:g}, Gamma {r['Gamma']:g})" for r in rows)
     ratio = max(values) / min(values)
     verdict = NOT if ratio > 3 else REPRODUCED
     return ours, verdict, (f"The admissible Kc shrinks {ratio:.0f}-fold across the paper's own "
@@ -760,7 +762,7 @@ def _coupling(ev: Evidence):
 def _best_tuned(ev: Evidence):
     if not ev.analysis:
         return _missing("the linear analysis")
-    ours = (f"paper-gain PID unstable (limit {_g(ev.analysis['pid']['pid']['inertia_limit'])} kg)")
+    ours = (f"paper-gain PID unstable (limit {fmt(ev.analysis['pid']['pid']['inertia_limit'])} kg)")
     if ev.has(PAPER_NO_NOISE, "cflc", "smc", PID_TUNED):
         ours += (f"; (b) x RMS CFLC {_m(ev.stat(PAPER_NO_NOISE, 'cflc'))}, SMC "
                  f"{_m(ev.stat(PAPER_NO_NOISE, 'smc'))}, tuned PID "

@@ -31,7 +31,8 @@ from auvmslib.parameters import PlantParameters
 from orchestration.atomic import write_text_atomic
 from orchestration.claims import (CONVERGED, CONVERGENCE_WINDOW, NOT, NOT_TESTED, PARTLY,
                                   RANGE_END_RATIO, REPRODUCED, STUDIES, STUDY_METRIC,
-                                  Evidence, StudyResults, claims, lag_text, range_end)
+                                  Evidence, StudyResults, claims, fmt, lag_text,
+                                  range_end)
 from orchestration.conditions import ESTIMATE_BOUND, INITIAL_ERROR_SIZE, condition, short_name
 from orchestration.figures import (fig_conditions, fig_convergence, fig_lag_sweeps,
                                    fig_monte_carlo, fig_pid_poles, fig_task_inertia)
@@ -386,13 +387,6 @@ def _row_label(name: str) -> str:
     return f"{what.tag} {what.title}".strip()
 
 
-def _fmt(value, digits: int = 3) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, float) and not math.isfinite(value):
-        return "-"
-    return f"{value:.{digits}g}"
-
 
 def _conditions_section(document: Document, statistics) -> None:
     document.h(2, "The conditions")
@@ -473,25 +467,25 @@ def _floor_section(document: Document, statistics, noise_mean: float, noise_std:
     document.p(f"Under (a) the position sensors carry a bias of {noise_mean:g} m and a white "
                f"part of std {noise_std:g} m on x_m and y_m. The difference between the true "
                f"and the measured error (measured minus true end-effector position) has an RMS "
-               f"of **{_fmt(min(deltas))}-{_fmt(max(deltas))} m per axis** and a mean of "
-               f"{_fmt(min(means))}-{_fmt(max(means))} m over the controllers of this run: the "
+               f"of **{fmt(min(deltas))}-{fmt(max(deltas))} m per axis** and a mean of "
+               f"{fmt(min(means))}-{fmt(max(means))} m over the controllers of this run: the "
                "bias, the white noise, the yaw noise times the end effector's lever arm and "
                "the sensor lag. No controller can change it. Per axis, with e the true and "
                "e_m the measured error:")
     document.items([
         f"**Measured error RMS >= {noise_std:g} m** for any causal controller: the noise "
         "sample at t_k is drawn fresh and the state at t_k depends only on earlier samples, "
-        f"so E[e_m^2] >= sigma^2. Ours: {_fmt(min(measured))}-{_fmt(max(measured))} m for "
+        f"so E[e_m^2] >= sigma^2. Ours: {fmt(min(measured))}-{fmt(max(measured))} m for "
         f"every controller that tracks; the largest of 200 such samples is about 3 sigma, "
-        f"so ME >= about {3 * noise_std:g} m (ours: {_fmt(min(measured_me))}-"
-        f"{_fmt(max(measured_me))} m).",
+        f"so ME >= about {3 * noise_std:g} m (ours: {fmt(min(measured_me))}-"
+        f"{fmt(max(measured_me))} m).",
         f"**True error RMS >= about {noise_mean:g} m with integral action**: RMS(e) >= "
         "|mean(e)|, and a controller that keeps the integral of e_m bounded has mean(e_m) "
         "about 0, so mean(e) is about the bias. Ours: " + ", ".join(
-            f"{label(s)} {_fmt(by_system[s]['metrics']['samplings'][PAPER_SAMPLING.key]['true']['x']['rms'])}"
+            f"{label(s)} {fmt(by_system[s]['metrics']['samplings'][PAPER_SAMPLING.key]['true']['x']['rms'])}"
             for s in integral) + " m (x). Without integral action, RMS(e) + RMS(e_m) >= "
         "RMS(true - measured).",
-        f"The paper's RMS values are {_fmt(min(paper_rms))}-{_fmt(max(paper_rms))} m: "
+        f"The paper's RMS values are {fmt(min(paper_rms))}-{fmt(max(paper_rms))} m: "
         f"**{noise_std / max(paper_rms):.2g}-{noise_std / min(paper_rms):.2g} x below** both "
         "bounds, so under the stated noise they can be neither true nor measured errors. The "
         "table also contradicts itself: the RSIFLC's ME is smaller than its RMS, and L2/RMS "
@@ -499,22 +493,22 @@ def _floor_section(document: Document, statistics, noise_mean: float, noise_std:
         f"**The bias floor**: a controller that follows a measurement biased by {noise_mean:g} m "
         f"in x and y has a true-error norm of {noise_mean:g} sqrt(2) = {floor:.4f} m. "
         "Ours, true-error norm RMS under (a): " + ", ".join(
-            f"{label(s)} {_fmt(by_system[s]['metrics']['samplings'][PAPER_SAMPLING.key]['true']['norm']['rms'])}"
+            f"{label(s)} {fmt(by_system[s]['metrics']['samplings'][PAPER_SAMPLING.key]['true']['norm']['rms'])}"
             for s in paper_order(by_system) if s != "pid") + " m."])
     if PAPER_NO_NOISE in statistics:
         b = statistics[PAPER_NO_NOISE]
         document.p("The paper's magnitudes match our **noise-free true errors** of (b): "
-                   + ", ".join(f"{label(s)} {_fmt(b[s]['metrics']['samplings'][PAPER_SAMPLING.key]['true']['x']['rms'])} m "
-                               f"(paper {_fmt(PAPER_TABLE_IV[s]['x']['rms'])})"
+                   + ", ".join(f"{label(s)} {fmt(b[s]['metrics']['samplings'][PAPER_SAMPLING.key]['true']['x']['rms'])} m "
+                               f"(paper {fmt(PAPER_TABLE_IV[s]['x']['rms'])})"
                                for s in ("rsiflc", "cflc", "smc") if s in b)
                    + " in x, except the PID (next section).")
     if "rsiflc" in statistics.get(PAPER_NO_NOISE, {}):
         rs = statistics[PAPER_NO_NOISE]["rsiflc"]
         document.p("Without noise the RSIFLC follows its measurement almost exactly (measured "
-                   f"x RMS {_fmt(rs['metrics']['samplings'][PAPER_SAMPLING.key]['measured']['x']['rms'])} m), "
-                   f"so its true error ({_fmt(rs['metrics']['samplings'][PAPER_SAMPLING.key]['true']['x']['rms'])} m) "
+                   f"x RMS {fmt(rs['metrics']['samplings'][PAPER_SAMPLING.key]['measured']['x']['rms'])} m), "
+                   f"so its true error ({fmt(rs['metrics']['samplings'][PAPER_SAMPLING.key]['true']['x']['rms'])} m) "
                    "is the true-minus-measured difference "
-                   f"({_fmt(rs['true_minus_measured']['x_rms'])} m): the {LIMITS.T_sensor:g} s "
+                   f"({fmt(rs['true_minus_measured']['x_rms'])} m): the {LIMITS.T_sensor:g} s "
                    "sensor lag "
                    "(chosen here; the paper gives none) times the path's speed.")
 
@@ -532,18 +526,18 @@ def _pid_section(document: Document, statistics, analysis, folder: Path) -> None
     rows = []
     for key, data in (("pid", paper), (PID_TUNED, tuned)):
         g = data["gains"]
-        rows.append((label(key), f"{_fmt(g['KP'])}, {_fmt(g['KI'])}, {_fmt(g['KD'])}",
-                     _fmt(data["inertia_limit"]),
+        rows.append((label(key), f"{fmt(g['KP'])}, {fmt(g['KI'])}, {fmt(g['KD'])}",
+                     fmt(data["inertia_limit"]),
                      ", ".join("stable" if s else "**unstable**" for s in data["routh_stable"]),
                      "; ".join(", ".join(_complex_text(p) for p in poles)
                                for poles in data["axis_poles"]),
                      _complex_text(data["ideal_poles"][0]),
                      _complex_text(data["sampled_rightmost"]["1.0"]) + " / " +
                      _complex_text(data["sampled_rightmost"]["0.8"]),
-                     _fmt(data["sampled_damping"]["0.8"], 2)))
+                     fmt(data["sampled_damping"]["0.8"], 2)))
     document.p(f"Task inertia of the plant's model at the rest pose (psi, q1, q2 = "
                f"{rest[0]:g}, {rest[1]:g}, {rest[2]:g} deg): eigenvalues "
-               f"**{_fmt(eig[0], 4)} and {_fmt(eig[1], 4)} kg** (the arm across link 2, and "
+               f"**{fmt(eig[0], 4)} and {fmt(eig[1], 4)} kg** (the arm across link 2, and "
                "the direction that drags the vehicle).")
     document.table(("PID", "KP, KI, KD", "KP KD / KI (kg)", "Routh, light / heavy direction",
                     "poles per axis, light; heavy (1/s)", "rightmost, ideal 2x2 loop (1/s)",
@@ -554,8 +548,8 @@ def _pid_section(document: Document, statistics, analysis, folder: Path) -> None
     if path is not None:
         values = np.asarray(path["path"]["task_inertia"], float)
         document.p(f"Along the paper's path the eigenvalues stay within "
-                   f"{_fmt(values[:, 0].min())}-{_fmt(values[:, 0].max())} kg (light) and "
-                   f"{_fmt(values[:, 1].min())}-{_fmt(values[:, 1].max())} kg (heavy), "
+                   f"{fmt(values[:, 0].min())}-{fmt(values[:, 0].max())} kg (light) and "
+                   f"{fmt(values[:, 1].min())}-{fmt(values[:, 1].max())} kg (heavy), "
                    f"{values[:, 0].min() / paper['inertia_limit']:.2g}-"
                    f"{values[:, 1].max() / paper['inertia_limit']:.2g} x the paper-gain limit: "
                    "both directions are unstable everywhere on the path; the tuned PID's limit "
@@ -573,8 +567,8 @@ def _pid_section(document: Document, statistics, analysis, folder: Path) -> None
         document.p("What the simulation does with it (a): the error grows at the predicted "
                    "rate until the links' and the vehicle's quadratic drag supply the missing "
                    "damping, a drag-limited oscillation of "
-                   f"{_fmt(samples['x']['rms'])} / {_fmt(samples['y']['rms'])} m RMS and "
-                   f"{_fmt(samples['x']['me'])} / {_fmt(samples['y']['me'])} m ME (x / y), "
+                   f"{fmt(samples['x']['rms'])} / {fmt(samples['y']['rms'])} m RMS and "
+                   f"{fmt(samples['x']['me'])} / {fmt(samples['y']['me'])} m ME (x / y), "
                    f"with q2 between {a['joints']['q2_min_deg']:.0f} and "
                    f"{a['joints']['q2_max_deg']:.0f} deg; the paper reports "
                    f"{PAPER_TABLE_IV['pid']['x']['me']:g} m ME. "
@@ -585,19 +579,19 @@ def _pid_section(document: Document, statistics, analysis, folder: Path) -> None
                "3 p m s^2 + 3 p^2 m s + p^3 m, so KD = 3 p m, KP = 3 p^2 m, KI = p^3 m and "
                "KP KD / KI = 9 m. Scalar gains cannot match both directions, so m is the "
                f"geometric mean of the rest pose's two eigenvalues, m = sqrt(det Lambda) = "
-               f"{_fmt(analysis['geometric_mean_inertia'], 4)} kg (the same relative mismatch "
+               f"{fmt(analysis['geometric_mean_inertia'], 4)} kg (the same relative mismatch "
                f"both ways), and p = {analysis['tuned_pid_pole']:g} 1/s, the largest whole "
                "number for which the sampled loop with the plant's lags keeps every mode's "
                f"damping ratio at least {analysis['tuned_pid_min_damping']:g} "
-               f"(`auvmslib/tuning.py`): KP = {_fmt(g1['KP'])} N/m, KI = {_fmt(g1['KI'])} "
-               f"N/(m.s), KD = {_fmt(g1['KD'])} N.s/m. The RSIFLC's bandwidth (Lambda = "
+               f"(`auvmslib/tuning.py`): KP = {fmt(g1['KP'])} N/m, KI = {fmt(g1['KI'])} "
+               f"N/(m.s), KD = {fmt(g1['KD'])} N.s/m. The RSIFLC's bandwidth (Lambda = "
                f"{RSIFLC.Lambda:g} 1/s) "
                "is out of reach for a PID here:")
     document.table(("pole p (1/s)", "KP, KI, KD", "rightmost pole, sampled (1/s)",
                     "smallest damping ratio"),
-                   [(p, f"{_fmt(v['gains']['KP'])}, {_fmt(v['gains']['KI'])}, "
-                        f"{_fmt(v['gains']['KD'])}", _complex_text(v["rightmost"]),
-                     _fmt(v["damping"], 2)) for p, v in analysis["tuning_scan"].items()])
+                   [(p, f"{fmt(v['gains']['KP'])}, {fmt(v['gains']['KI'])}, "
+                        f"{fmt(v['gains']['KD'])}", _complex_text(v["rightmost"]),
+                     fmt(v["damping"], 2)) for p, v in analysis["tuning_scan"].items()])
 
 
 def _complex_text(value) -> str:
@@ -628,16 +622,16 @@ def _lags_section(document: Document, analysis, studies, folder: Path) -> None:
     names = (("Kc", "Kc <"), ("Gamma", "Gamma <"), ("Lambda", "Lambda <"),
              ("model_error", "model error (%) <"))
     document.table(("RSIFLC", *(n for _, n in names), "paper claims"),
-                   [("default lags", *(_fmt(limits["default_lags"][k]) for k, _ in names),
+                   [("default lags", *(fmt(limits["default_lags"][k]) for k, _ in names),
                      "80, 50, 10, 70 %"),
-                    ("T_motor = 0", *(_fmt(limits["no_motor_lag"][k]) for k, _ in names), ""),
-                    ("no lags", *(_fmt(limits["no_lags"][k]) for k, _ in names), "")])
+                    ("T_motor = 0", *(fmt(limits["no_motor_lag"][k]) for k, _ in names), ""),
+                    ("no lags", *(fmt(limits["no_lags"][k]) for k, _ in names), "")])
     motor = analysis["motor_lag_limits"]
     document.p("Joint-motor lag at which the loop at rest turns unstable: " + ", ".join(
         f"{label(k)} {lag_text(v)}" for k, v in motor.items())
         + " (the SMC's sign() cannot be linearized). "
         "The Kc limit also depends on the other gains (\"no strong relations\", Sec. V-C): "
-        + ", ".join(f"Kc < {_fmt(r['Kc'], 2)} at Lambda {r['Lambda']:g}, Gamma {r['Gamma']:g}"
+        + ", ".join(f"Kc < {fmt(r['Kc'], 2)} at Lambda {r['Lambda']:g}, Gamma {r['Gamma']:g}"
                     for r in analysis["gain_coupling"]) + ".")
     curves, ends = {}, []
     for study, lag in (("report-t-motor", "T_motor"), ("report-t-thruster", "T_thruster")):
@@ -650,10 +644,10 @@ def _lags_section(document: Document, analysis, studies, folder: Path) -> None:
             end = range_end(x, y)
             linear = motor.get(s, "-") if lag == "T_motor" else "-"
             ends_at = [v for v in (end, linear) if isinstance(v, float)]
-            ends.append((lag, label(s), _fmt(y[0]), _fmt(end) if end is not None else
+            ends.append((lag, label(s), fmt(y[0]), fmt(end) if end is not None else
                          f"not up to {x[-1]:g}", lag_text(linear) if linear != "-" else "-",
                          "no range (unstable at rest)" if ends_at and min(ends_at) == 0 else
-                         f"{_fmt(min(ends_at), 2)} s" if ends_at else f"beyond {x[-1]:g} s"))
+                         f"{fmt(min(ends_at), 2)} s" if ends_at else f"beyond {x[-1]:g} s"))
     if curves:
         document.p(f"The sweeps ({STUDY_METRIC}, condition (b)): the range ends where the path "
                    f"error exceeds {RANGE_END_RATIO:g} x its value at zero lag; the linear limit "
@@ -708,9 +702,9 @@ def _studies_section(document: Document, statistics, studies, sweeps_dir: Path,
             row = [label(s)]
             for level in values:
                 points = values[level].get(s, [])
-                row += [_fmt(float(np.median(points))) if points else "-",
-                        _fmt(max(points)) if points else "-"]
-            row.append(_fmt(reference.get(s)))
+                row += [fmt(float(np.median(points))) if points else "-",
+                        fmt(max(points)) if points else "-"]
+            row.append(fmt(reference.get(s)))
             table.append(row)
         document.h(3, "Monte Carlo over random model errors")
         document.p("Every coefficient of the controllers' model off by its own factor, "
@@ -743,10 +737,10 @@ def _effort_section(document: Document, statistics) -> None:
         for system in paper_order(statistics.get(name, {})):
             st = statistics[name][system]
             e, v, j = st["effort"], st["vehicle"], st["joints"]
-            rows.append((short_name(name), label(system), _fmt(e["tau_norm_rms"]),
-                         _fmt(e["thrust_variation"]), _fmt(e["torque_variation"]),
+            rows.append((short_name(name), label(system), fmt(e["tau_norm_rms"]),
+                         fmt(e["thrust_variation"]), fmt(e["torque_variation"]),
                          f"{100 * e['at_limit_share']:.1f} %",
-                         f"{_fmt(v['du_rms'], 2)}, {_fmt(v['dv_rms'], 2)}",
+                         f"{fmt(v['du_rms'], 2)}, {fmt(v['dv_rms'], 2)}",
                          f"{v['u_min']:.2f}..{v['u_max']:.2f}, {v['v_min']:.2f}..{v['v_max']:.2f}",
                          f"{j['q1_min_deg']:.0f}..{j['q1_max_deg']:.0f}, "
                          f"{j['q2_min_deg']:.0f}..{j['q2_max_deg']:.0f}"))
@@ -762,9 +756,9 @@ def _convergence_section(document: Document, statistics, kept, folder: Path) -> 
     rows = []
     for system in paper_order(statistics[INITIAL_ERROR]):
         c = statistics[INITIAL_ERROR][system]["convergence"]
-        rows.append((label(system), _fmt(c["e0"]), _fmt(c["t_10pct"], 2) if c["t_10pct"]
-                     is not None else "never", _fmt(c["t_converged"], 2)
-                     if c["t_converged"] is not None else "never", _fmt(c["norm_at_5s"])))
+        rows.append((label(system), fmt(c["e0"]), fmt(c["t_10pct"], 2) if c["t_10pct"]
+                     is not None else "never", fmt(c["t_converged"], 2)
+                     if c["t_converged"] is not None else "never", fmt(c["norm_at_5s"])))
     document.p(f"Condition (e): the end effector starts {INITIAL_ERROR_SIZE:g} m from the path "
                "in x and in y (the vehicle moved, the arm in its rest pose), no noise. The "
                "paper states no initial error; its convergence statements (Figs. 9, 10, 13) "
@@ -788,7 +782,7 @@ def _gaps_section(document: Document, statistics) -> None:
         f"--random-estimates SEED` draws them uniform in +-{ESTIMATE_BOUND:g} N, each from "
         "its own seeded stream (`orchestration/conditions.py`)" + (
             f"; the estimate the RSIFLC converges to on the path in (b) is "
-            f"{_fmt(estimate['rms'], 2)} N RMS, at most {_fmt(estimate['max'], 2)} N"
+            f"{fmt(estimate['rms'], 2)} N RMS, at most {fmt(estimate['max'], 2)} N"
             if estimate else "") + ".",
         "**Surge and sway velocities in Fig. 11**: Fig. 11 has six panels, x, y, psi, u, v, "
         "r.",
