@@ -6,7 +6,7 @@ folder per condition and the claims report) and the regression check against reg
 Systems are named: the controllers of the registry (their archives in build/ssp/) or a user's
 .ssp files (named after the file). Progress lines go to stderr unless quiet.
 
-Every run is checked before the first one starts (check_runs: each system read, its times,
+Every run is checked before the first one starts (scenario_runs: each system read, its times,
 the size of its results and every override, the metrics' sampling), and so is the results
 folder (atomic.check_output_dir): a request that cannot succeed ends in seconds with one line.
 Runs at once go to worker processes (orchestration/workers.py), stopped with the command.
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Iterator
 from contextlib import closing
 from pathlib import Path
 
@@ -72,21 +73,6 @@ def open_system(ssp: Path, scenario: str, allow_external_sources: bool = False) 
                      allow_external_sources=allow_external_sources)
 
 
-def check_runs(systems: dict[str, Path], scenario: str, parameters: dict, stop_time=None,
-               step=None, allow_external_sources: bool = False) -> dict[str, dict]:
-    """Check the run of every system before any runs: SspError, UsageError or ValueError
-    names the first problem. Returns the overrides of each system, typed."""
-    typed = {}
-    for name, path in systems.items():
-        interrupt.check()
-        with open_system(path, scenario, allow_external_sources) as system:
-            plan = plan_run(system, parameter_set=scenario, parameters=parameters,
-                            stop_time=stop_time, step_size=step)
-            check_sampling(plan.start, plan.stop, plan.step)
-            typed[name] = {key: plan.values[key] for key in parameters}
-    return typed
-
-
 def simulate_system(ssp: Path, scenario: str, parameters: dict, stop_time=None, step=None,
                     progress: bool = False, allow_external_sources: bool = False) -> np.ndarray:
     """One run of the system in `ssp` with parameter set `scenario` and the overrides."""
@@ -130,17 +116,27 @@ def simulate_all(systems: dict[str, Path], scenario: str, parameters: dict[str, 
              for name, path in systems.items()]
     _say(quiet, f"{', '.join(systems)}: scenario '{scenario}', {jobs} processes")
     results = {}
+    with closing(_pool_results(tasks, jobs, lambda key: str(systems[key]))) as finished:
+        for key, value in finished:
+            results[key] = value
+            _say(quiet, f"{key} done after {time.perf_counter() - started:.1f} s")
+    return {name: results[name] for name in systems}
+
+
+def _pool_results(tasks: list[Task], jobs: int, describe) -> Iterator[tuple[object, object]]:
+    """(task key, value) of each task as it finishes in `jobs` worker processes; the first
+    failure ends them all: a worker's failure as SspError naming describe(key), a task's own
+    error as it is. Close it (contextlib.closing) to end the workers when its caller stops
+    early."""
     with closing(WorkerPool(jobs).run(tasks)) as events:
         for kind, task, outcome in events:
             if kind != "done":
                 continue
             if isinstance(outcome.error, WorkerError):
-                raise SspError(f"{systems[task.key]}: {outcome.error}")
+                raise SspError(f"{describe(task.key)}: {outcome.error}")
             if outcome.error is not None:
                 raise outcome.error
-            results[task.key] = outcome.value
-            _say(quiet, f"{task.key} done after {time.perf_counter() - started:.1f} s")
-    return {name: results[name] for name in systems}
+            yield task.key, outcome.value
 
 
 def compare_scenario(systems: dict[str, Path], scenario: str, parameters: dict, stop_time,
@@ -178,7 +174,7 @@ def scenario_runs(systems: dict[str, Path], stop_times: dict[str, float | None],
     """(scenario, system) -> the typed overrides of that run, for every scenario of
     `stop_times` (scenario -> its run's stop time, None for the SSP's): the scenario options'
     values (ScenarioOptions, from the set's values with the user's) under the user's
-    `parameters`. Every run is checked before any starts (as check_runs)."""
+    `parameters`. Every run is checked before any starts."""
     runs = {}
     for scenario, stop_time in stop_times.items():
         for name, path in systems.items():
@@ -229,24 +225,21 @@ def compare_conditions(systems: dict[str, Path], scenarios, parameters: dict, st
         _say(quiet, f"{len(systems)} systems x {len(scenarios)} conditions "
                     f"({', '.join(scenarios)}), {jobs} processes")
         statistics, kept, analysis = {}, {}, None
-        with closing(WorkerPool(jobs).run(tasks)) as events:
-            for kind, task, outcome in events:
-                if kind != "done":
+
+        def describe(key) -> str:
+            return "the linear analysis" if key == "linear analysis" else \
+                f"{systems[key[1]]}, scenario '{key[0]}'"
+        with closing(_pool_results(tasks, jobs, describe)) as finished:
+            for key, value in finished:
+                if key == "linear analysis":
+                    analysis = value
                     continue
-                if isinstance(outcome.error, WorkerError):
-                    what = "the linear analysis" if task.key == "linear analysis" else \
-                        f"{systems[task.key[1]]}, scenario '{task.key[0]}'"
-                    raise SspError(f"{what}: {outcome.error}")
-                if outcome.error is not None:
-                    raise outcome.error
-                if task.key == "linear analysis":
-                    analysis = outcome.value
-                    continue
-                scenario, name = task.key
-                statistics.setdefault(scenario, {})[name] = run_statistics(outcome.value)
+                scenario, name = key
+                statistics.setdefault(scenario, {})[name] = run_statistics(value)
                 if scenario in KEPT_CONDITIONS:
-                    kept.setdefault(scenario, {})[name] = outcome.value
-                _say(quiet, f"{scenario}/{name} done after {time.perf_counter() - started:.1f} s")
+                    kept.setdefault(scenario, {})[name] = value
+                _say(quiet, f"{scenario}/{name} done after "
+                            f"{time.perf_counter() - started:.1f} s")
         statistics = {s: {n: statistics[s][n] for n in systems} for s in scenarios}
         for scenario in scenarios:
             interrupt.check()
@@ -284,12 +277,12 @@ def regress(systems: dict[str, Path], scenarios, parameters: dict, stop_time, st
     (update: write the references instead, classifying rounding-sensitive runs); prints one
     line per case and the differences. Returns 1 if any case differs, else 0."""
     stop_time = stop_time or REGRESSION_STOP_TIME
-    typed = {scenario: check_runs(systems, scenario, parameters, stop_time, step)
-             for scenario in scenarios}
+    runs = scenario_runs(systems, dict.fromkeys(scenarios, stop_time), parameters,
+                         ScenarioOptions(), step)
     failures = 0
     for scenario in scenarios:
         for name, path in systems.items():
-            overrides = typed[scenario][name]
+            overrides = runs[scenario, name]
             _say(quiet, f"{path.name}: scenario '{scenario}'")
             result = simulate_system(path, scenario, overrides, stop_time, step, not quiet)
             if update:
