@@ -1,7 +1,7 @@
 """Benchmark: what the 180 s paper scenario costs, in each form of the FMUs and without FMI.
 
     python3 orchestration/bench.py [-c CONTROLLER] [--repeat N] [--stop-time S]
-                                   [--skip {libcosim,floor,inprocess,run-py,sweep,breakdown}]
+                                   [--skip {inprocess,libcosim,floor,run-py,sweep,breakdown}]
                                    [--sweep-stop-time S] [--json FILE] [--compare EARLIER.json]
 
 In one run on one machine it measures, per controller, several repetitions each in a fresh
@@ -63,9 +63,10 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
 from libcosimpy.CosimObserver import CosimObserver
 
 from auvmslib.closed_loop import simulate as simulate_in_process
-from auvmslib.interface import CONTROLLERS, PAPER_SCENARIO, PLANT, PLANT_COMPONENT, column
+from auvmslib.interface import (CONTROLLER_COMPONENT, CONTROLLERS, PAPER_SCENARIO, PLANT,
+                                PLANT_COMPONENT, column, controller_of_model)
 
-from orchestration.build import build_all
+from orchestration.build import build_all, compile_library
 from orchestration.in_process import closed_loop_objects
 from orchestration.native_build import fmi2_headers
 from orchestration.paths import PROJECT_ROOT, RESULTS_DIR, ssp_path
@@ -138,8 +139,7 @@ def _measure_master(ssp: Path, stop_time: float, breakdown: bool, host: str) -> 
 def _measure_inprocess(ssp: Path, stop_time: float, breakdown: bool, host: str) -> dict:
     with SspSystem(ssp) as system:
         values, step = system.parameter_values(SCENARIO), system.step_size
-        controller = next(c for c in CONTROLLERS.values()
-                          if c.model.name == system.components["controller"].model_name).key
+        controller = controller_of_model(system.components[CONTROLLER_COMPONENT].model_name).key
     plant, trajectory, law = closed_loop_objects(controller, values)
     timers = _Timers()
     if breakdown:
@@ -175,14 +175,12 @@ def _measure_libcosim(ssp: Path, stop_time: float, breakdown: bool, host: str) -
     return {"wall_s": wall, "steps": n_steps, "timers": {}, "final_ee": final}
 
 
-def compile_c_host(folder: Path) -> Path:
-    """The project's C host (C_HOST_SOURCE) compiled with gcc into `folder`."""
-    host = Path(folder) / "fmi2_host"
-    command = ["gcc", "-O2", "-std=gnu11", f"-I{fmi2_headers()}", "-o", str(host),
-               str(C_HOST_SOURCE), "-ldl"]
-    run = subprocess.run(command, capture_output=True, text=True)
-    if run.returncode != 0:
-        raise RuntimeError(f"compiling {C_HOST_SOURCE} failed: {run.stderr.strip()[-1500:]}")
+def compile_c_host(folder: Path, source: Path = C_HOST_SOURCE) -> Path:
+    """A C host of tests/native/ (by default the project's, C_HOST_SOURCE) compiled with gcc
+    into `folder`."""
+    host = Path(folder) / source.stem
+    compile_library(["gcc", "-O2", "-std=gnu11", "-Wall", "-Wextra", "-Werror",
+                     f"-I{fmi2_headers()}", "-o", str(host), str(source), "-ldl"], source, host)
     return host
 
 
@@ -403,7 +401,7 @@ def _positive_float(text: str) -> float:
     return value
 
 
-SKIPPABLE = ("libcosim", "floor", "inprocess", "run-py", "sweep", "breakdown")
+SKIPPABLE = (*(skip for _, _, skip in KINDS.values() if skip), "run-py", "sweep", "breakdown")
 
 
 def make_parser() -> argparse.ArgumentParser:

@@ -11,7 +11,7 @@ from pathlib import Path
 try:
     import pytest
 
-    from cosim_helpers import compile_host
+    from orchestration.bench import compile_c_host
     from orchestration.build import build_all
     from orchestration.paths import fmu_path
 except ModuleNotFoundError as missing:
@@ -37,4 +37,4 @@ def plant_fmu() -> Path:
 
 @pytest.fixture(scope="session")
 def c_host(tmp_path_factory) -> Path:
-    return compile_host(tmp_path_factory.mktemp("c-host"))
+    return compile_c_host(tmp_path_factory.mktemp("c-host"))

@@ -22,10 +22,10 @@ from auvmslib.interface import CONNECTIONS, CONTROLLER_COMPONENT, PLANT_COMPONEN
     TRAJECTORY_COMPONENT
 from auvmslib.signals import PLANT_INPUTS, names
 from fmu_helpers import RecordedFmu, extracted
-from orchestration.native_build import fmi2_headers
+from orchestration.bench import C_HOST_SOURCE
 from orchestration.paths import fmu_path
 
-HOST_SOURCE = Path(__file__).resolve().parent / "native" / "fmi2_host.c"
+HOST_SOURCE = C_HOST_SOURCE   # tests/native/fmi2_host.c
 # What a bare host process gets: no Python variables, no LD_PRELOAD, a minimal PATH.
 BARE_ENVIRONMENT = ("env", "-i", "PATH=/usr/bin:/bin")
 ACTUATOR_COMMANDS = names(PLANT_INPUTS)
@@ -100,17 +100,6 @@ def _variables(instance: Instance) -> dict:
 
 
 # -- the C host -------------------------------------------------------------------------
-def compile_host(directory: Path, source: Path = HOST_SOURCE) -> Path:
-    """Compile a C host of tests/native/ (by default fmi2_host.c) with gcc into `directory`."""
-    host = directory / source.stem
-    command = ["gcc", "-O2", "-std=gnu11", "-Wall", "-Wextra", "-Werror",
-               f"-I{fmi2_headers()}", "-o", str(host), str(source), "-ldl"]
-    result = subprocess.run(command, capture_output=True, text=True)
-    if result.returncode != 0:
-        raise RuntimeError(f"compiling {source} failed:\n{result.stderr}")
-    return host
-
-
 def host_description(simulation: CoSimulation) -> str:
     """The C host's text description of `simulation` (value references resolved)."""
     variables = {i.name: _variables(i) for i in simulation.instances}

@@ -44,7 +44,7 @@ import pytest
 from fmpy import extract, read_model_description
 
 import fmi_spec
-from cosim_helpers import compile_host
+from orchestration.bench import compile_c_host
 from fmi_spec import (BUF, CASES, COPY, GUID, INPUT, NULL, OUTPUT, OUTPUTS, RESOURCES, STATE,
                       Call, Case, NATIVE, PYTHONFMU, V)
 from fmu_helpers import RecordedFmu
@@ -259,7 +259,7 @@ def parse(output: str) -> dict[str, list[Result]]:
 
 @pytest.fixture(scope="session")
 def spec_host(tmp_path_factory) -> Path:
-    return compile_host(tmp_path_factory.mktemp("spec-host"), HOST_SOURCE)
+    return compile_c_host(tmp_path_factory.mktemp("spec-host"), HOST_SOURCE)
 
 
 @pytest.fixture(scope="session")

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from cosim_helpers import compile_host
+from orchestration.bench import compile_c_host
 from fmu_helpers import RecordedFmu, extracted
 from auvmslib.interface import MODELS
 from orchestration.build import compile_shim, python_runtime
@@ -31,7 +31,7 @@ STEPS = 100
 
 @pytest.fixture(scope="module")
 def spec_host(tmp_path_factory) -> Path:
-    return compile_host(tmp_path_factory.mktemp("spec-host"), SPEC_HOST)
+    return compile_c_host(tmp_path_factory.mktemp("spec-host"), SPEC_HOST)
 
 
 def plant_script(directory: Path, steps: int = STEPS) -> str:

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from cosim_helpers import compile_host
+from orchestration.bench import compile_c_host
 from orchestration.paths import FMU_DIR, PROJECT_ROOT
 
 HOST_SOURCE = Path(__file__).resolve().parent / "native" / "unload_host.c"
@@ -22,7 +22,7 @@ VARIANTS = {"pythonfmu": FMU_DIR, "native": FMU_DIR / "native"}
 
 @pytest.fixture(scope="module")
 def unload_host(tmp_path_factory) -> Path:
-    return compile_host(tmp_path_factory.mktemp("unload-host"), HOST_SOURCE)
+    return compile_c_host(tmp_path_factory.mktemp("unload-host"), HOST_SOURCE)
 
 
 @pytest.fixture(scope="module")
