@@ -32,7 +32,8 @@ from auvmslib.parameters import PlantParameters
 from orchestration.conditions import condition, short_name
 from orchestration.metrics import (JOINT_TORQUE_COMMANDS, PAPER_SAMPLING, PAPER_TABLE_IV,
                                    TABLE_IV_CONTROLLERS, THRUST_COMMANDS, as_columns,
-                                   controller_metrics, measured_error, true_error)
+                                   controller_metrics, measured_error, paper_sampled,
+                                   true_error)
 
 STEP = DEFAULT_EXPERIMENT.step
 # The window in which convergence from an initial error is measured: the path's first
@@ -335,8 +336,8 @@ class Evidence:
 
     def stat(self, condition: str, system: str, kind: str = "true", axis: str = "x",
              statistic: str = "rms") -> float:
-        return self.statistics[condition][system]["metrics"]["samplings"][
-            PAPER_SAMPLING.key][kind][axis][statistic]
+        return paper_sampled(self.statistics[condition][system]["metrics"], kind, axis,
+                             statistic)
 
     def systems(self, condition: str, among=PAPER_FOUR) -> list[str]:
         return [s for s in among if s in self.statistics.get(condition, {})]

@@ -24,7 +24,7 @@ from matplotlib.ticker import FuncFormatter
 from auvmslib.interface import PLANT_COMPONENT, colour, column, label
 
 from orchestration.metrics import (DESIRED_COLUMNS, TRUE_EE_COLUMNS, Results, control_input_norm,
-                                   paper_order, true_error)
+                                   paper_order, paper_sampled, true_error)
 
 ResultsByController = Mapping[str, Results]
 
@@ -244,9 +244,8 @@ def fig_conditions(statistics: Mapping[str, Mapping[str, Mapping]], titles: Mapp
     width = 0.8 / len(controllers)
     for ax, kind in zip(axes, ("true", "measured")):
         for i, controller in enumerate(controllers):
-            values = [statistics[c][controller]["metrics"]["samplings"]["every_0.9s"][kind]
-                      ["norm"]["rms"] if controller in statistics[c] else np.nan
-                      for c in conditions]
+            values = [paper_sampled(statistics[c][controller]["metrics"], kind, "norm")
+                      if controller in statistics[c] else np.nan for c in conditions]
             ax.bar(np.arange(len(conditions)) + (i - (len(controllers) - 1) / 2) * width,
                    values, width, label=label(controller), color=colour(controller))
         for i, controller in enumerate(controllers):

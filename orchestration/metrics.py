@@ -262,6 +262,12 @@ def check_sampling(start: float, stop: float, step: float,
                          "paper's sampling), which must be a whole number of steps")
 
 
+def paper_sampled(metrics: Mapping, kind: str = "true", axis: str = "x",
+                  statistic: str = "rms") -> float:
+    """One statistic of controller_metrics(...) at the paper's sampling (PAPER_SAMPLING)."""
+    return metrics["samplings"][PAPER_SAMPLING.key][kind][axis][statistic]
+
+
 def controller_metrics(results: Results,
                        samplings: Sequence[Sampling] = DEFAULT_SAMPLINGS) -> dict:
     """Every metric of one run as a JSON-serializable dict:

@@ -38,7 +38,7 @@ from orchestration.figures import (fig_conditions, fig_convergence, fig_lag_swee
                                    fig_monte_carlo, fig_pid_poles, fig_task_inertia)
 from orchestration.metrics import (AXES, ERROR_KINDS, PAPER_SAMPLING, PAPER_TABLE_IV,
                                    STATISTIC_LABELS, STATISTICS, TABLE_IV_CONTROLLERS,
-                                   paper_order, paper_table_iv_row, table_iv_row)
+                                   paper_order, paper_sampled, paper_table_iv_row, table_iv_row)
 from orchestration.paths import PROJECT_ROOT
 
 TABLE_IV_COLUMNS = tuple(f"{axis} {STATISTIC_LABELS[stat]}" for axis in AXES
@@ -457,9 +457,9 @@ def _floor_section(document: Document, statistics, noise_mean: float, noise_std:
     by_system = statistics[PAPER_SCENARIO]
     deltas = [by_system[s]["true_minus_measured"][f"{a}_rms"] for s in by_system for a in AXES]
     means = [by_system[s]["true_minus_measured"][f"{a}_mean"] for s in by_system for a in AXES]
-    measured = [by_system[s]["metrics"]["samplings"][PAPER_SAMPLING.key]["measured"][a]["rms"]
+    measured = [paper_sampled(by_system[s]["metrics"], "measured", a)
                 for s in by_system if s != "pid" for a in AXES]
-    measured_me = [by_system[s]["metrics"]["samplings"][PAPER_SAMPLING.key]["measured"][a]["me"]
+    measured_me = [paper_sampled(by_system[s]["metrics"], "measured", a, "me")
                    for s in by_system if s != "pid" for a in AXES]
     floor = math.sqrt(2.0) * noise_mean
     paper_rms = [PAPER_TABLE_IV[c][a]["rms"] for c in PAPER_TABLE_IV for a in AXES]
@@ -482,7 +482,7 @@ def _floor_section(document: Document, statistics, noise_mean: float, noise_std:
         f"**True error RMS >= about {noise_mean:g} m with integral action**: RMS(e) >= "
         "|mean(e)|, and a controller that keeps the integral of e_m bounded has mean(e_m) "
         "about 0, so mean(e) is about the bias. Ours: " + ", ".join(
-            f"{label(s)} {fmt(by_system[s]['metrics']['samplings'][PAPER_SAMPLING.key]['true']['x']['rms'])}"
+            f"{label(s)} {fmt(paper_sampled(by_system[s]['metrics']))}"
             for s in integral) + " m (x). Without integral action, RMS(e) + RMS(e_m) >= "
         "RMS(true - measured).",
         f"The paper's RMS values are {fmt(min(paper_rms))}-{fmt(max(paper_rms))} m: "
@@ -493,20 +493,20 @@ def _floor_section(document: Document, statistics, noise_mean: float, noise_std:
         f"**The bias floor**: a controller that follows a measurement biased by {noise_mean:g} m "
         f"in x and y has a true-error norm of {noise_mean:g} sqrt(2) = {floor:.4f} m. "
         "Ours, true-error norm RMS under (a): " + ", ".join(
-            f"{label(s)} {fmt(by_system[s]['metrics']['samplings'][PAPER_SAMPLING.key]['true']['norm']['rms'])}"
+            f"{label(s)} {fmt(paper_sampled(by_system[s]['metrics'], 'true', 'norm'))}"
             for s in paper_order(by_system) if s != "pid") + " m."])
     if PAPER_NO_NOISE in statistics:
         b = statistics[PAPER_NO_NOISE]
         document.p("The paper's magnitudes match our **noise-free true errors** of (b): "
-                   + ", ".join(f"{label(s)} {fmt(b[s]['metrics']['samplings'][PAPER_SAMPLING.key]['true']['x']['rms'])} m "
+                   + ", ".join(f"{label(s)} {fmt(paper_sampled(b[s]['metrics']))} m "
                                f"(paper {fmt(PAPER_TABLE_IV[s]['x']['rms'])})"
                                for s in ("rsiflc", "cflc", "smc") if s in b)
                    + " in x, except the PID (next section).")
     if "rsiflc" in statistics.get(PAPER_NO_NOISE, {}):
         rs = statistics[PAPER_NO_NOISE]["rsiflc"]
         document.p("Without noise the RSIFLC follows its measurement almost exactly (measured "
-                   f"x RMS {fmt(rs['metrics']['samplings'][PAPER_SAMPLING.key]['measured']['x']['rms'])} m), "
-                   f"so its true error ({fmt(rs['metrics']['samplings'][PAPER_SAMPLING.key]['true']['x']['rms'])} m) "
+                   f"x RMS {fmt(paper_sampled(rs['metrics'], 'measured'))} m), "
+                   f"so its true error ({fmt(paper_sampled(rs['metrics']))} m) "
                    "is the true-minus-measured difference "
                    f"({fmt(rs['true_minus_measured']['x_rms'])} m): the {LIMITS.T_sensor:g} s "
                    "sensor lag "
@@ -690,9 +690,8 @@ def _studies_section(document: Document, statistics, studies, sweeps_dir: Path,
     if mc:
         values = {("x/ 1.3" if n.endswith("montecarlo") else "x/ 2"):
                   {s: list(v.values()) for s, v in r.values.items()} for n, r in mc.items()}
-        reference = {s: statistics[PAPER_NO_NOISE][s]["metrics"]["samplings"][
-            PAPER_SAMPLING.key]["true"]["norm"]["rms"]
-            for s in statistics.get(PAPER_NO_NOISE, {})}
+        reference = {s: paper_sampled(statistics[PAPER_NO_NOISE][s]["metrics"], "true", "norm")
+                     for s in statistics.get(PAPER_NO_NOISE, {})}
         header = ["controller"]
         for level in values:
             header += [f"{level}: median (m)", f"{level}: worst (m)"]
