@@ -45,7 +45,8 @@ def _entries(folder: Path) -> list[str]:
     return sorted(found)
 
 
-def _named(entries: list[str]) -> str:
+def named_entries(entries: list[str]) -> str:
+    """The first few of `entries` and how many more (for a message)."""
     shown = ", ".join(entries[:_SHOWN])
     return shown + (f" and {len(entries) - _SHOWN} more" if len(entries) > _SHOWN else "")
 
@@ -82,15 +83,16 @@ def check_output_dir(final: Path, inputs: Iterable[Path] = ()) -> None:
         return
     if RESULTS_MARKER not in found:
         raise UsageError(f"{final} exists and is not a results folder of run.py (it holds "
-                         f"{_named(found)}): choose another output folder or remove it")
+                         f"{named_entries(found)}): choose another output folder or remove it")
     try:
         listed = set(json.loads((final / RESULTS_MARKER).read_text(encoding="utf-8"))["files"])
     except (OSError, ValueError, KeyError, TypeError):
         listed = set()
     foreign = [entry for entry in found if entry != RESULTS_MARKER and entry not in listed]
     if foreign:
-        raise UsageError(f"{final} holds files that run.py did not write ({_named(foreign)}): "
-                         "move them away or choose another output folder")
+        raise UsageError(f"{final} holds files that run.py did not write "
+                         f"({named_entries(foreign)}): move them away or choose another output "
+                         "folder")
 
 
 def _write_marker(folder: Path) -> None:

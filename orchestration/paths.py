@@ -24,6 +24,14 @@ REFERENCE_DIR = PROJECT_ROOT / "regression"
 PLANT_REFERENCE_CSV = PROJECT_ROOT / "fmus" / "plant" / "reference" / "AuvmsPlant_ref.csv"
 
 
+def shown(path: str | Path) -> str:
+    """`path` as a message shows it: relative to the project (as the commands run from it)
+    if it is inside, else as given."""
+    resolved = Path(path).resolve()
+    return str(resolved.relative_to(PROJECT_ROOT)) if resolved.is_relative_to(PROJECT_ROOT) \
+        else str(path)
+
+
 def fmu_path(model_name: str) -> Path:
     """build/fmus/<model_name>.fmu."""
     return FMU_DIR / f"{model_name}.fmu"

@@ -39,7 +39,7 @@ from orchestration.figures import (fig_conditions, fig_convergence, fig_lag_swee
 from orchestration.metrics import (AXES, ERROR_KINDS, PAPER_SAMPLING, PAPER_TABLE_IV,
                                    STATISTIC_LABELS, STATISTICS, TABLE_IV_CONTROLLERS,
                                    paper_order, paper_sampled, paper_table_iv_row, table_iv_row)
-from orchestration.paths import PROJECT_ROOT
+from orchestration.paths import shown
 
 TABLE_IV_COLUMNS = tuple(f"{axis} {STATISTIC_LABELS[stat]}" for axis in AXES
                          for stat in STATISTICS)
@@ -663,14 +663,6 @@ def _lags_section(document: Document, analysis, studies, folder: Path) -> None:
         document.p("The lag sweeps have not been run; see \"Robustness studies\".")
 
 
-def _shown(path: Path) -> Path:
-    """`path` relative to the project (as the commands run from it), if it is inside."""
-    try:
-        return Path(path).resolve().relative_to(PROJECT_ROOT)
-    except ValueError:
-        return Path(path)
-
-
 def _studies_section(document: Document, statistics, studies, sweeps_dir: Path,
                      folder: Path) -> None:
     document.h(2, "Robustness studies")
@@ -678,7 +670,7 @@ def _studies_section(document: Document, statistics, studies, sweeps_dir: Path,
                "in conditions without sensor noise ((b), or the random model's plant), so that "
                "the bias floor does not flatten the curves by construction (Figs. 15-16 of the "
                "paper are under the noise). They are not part of this run; the report reads "
-               f"their results from `{_shown(sweeps_dir)}` when they exist. Metric: {STUDY_METRIC}.")
+               f"their results from `{shown(sweeps_dir)}` when they exist. Metric: {STUDY_METRIC}.")
     rows = []
     for name, study in STUDIES.items():
         res = studies.get(name)

@@ -37,7 +37,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from orchestration import interrupt, scratch
-from orchestration.atomic import RESULTS_MARKER, write_text_atomic
+from orchestration.atomic import RESULTS_MARKER, named_entries, write_text_atomic
 from orchestration.errors import SspError, UsageError
 from orchestration.metrics import METRIC_COLUMNS, controller_metrics, metric_values
 from orchestration.paths import PROJECT_ROOT
@@ -411,10 +411,9 @@ def check_study_folder(folder: Path) -> None:
         return
     names = sorted(os.listdir(folder))
     if names and not {"runs.csv", ".lock"} & set(names):
-        shown = ", ".join(names[:4]) + (f" and {len(names) - 4} more" if len(names) > 4 else "")
         kind = "a results folder of run" if RESULTS_MARKER in names else "not a study folder"
-        raise UsageError(f"{folder} exists and is {kind} (it holds {shown}): choose another "
-                         "--output or remove it")
+        raise UsageError(f"{folder} exists and is {kind} (it holds {named_entries(names)}): "
+                         "choose another --output or remove it")
 
 
 def _lock(folder: Path):

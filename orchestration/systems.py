@@ -34,7 +34,7 @@ from auvmslib.interface import (CONFIGURATIONS, CONTROLLER_COMPONENT, CONTROLLER
 
 from orchestration import scratch
 from orchestration.errors import ContractError, SspBuildError, SspError, UsageError
-from orchestration.paths import PROJECT_ROOT, ssp_path
+from orchestration.paths import shown, ssp_path
 from orchestration.ssp.archive import Archive
 from orchestration.ssp.builder import NATIVE, PYTHONFMU, FmuVariant, write_ssp
 
@@ -157,14 +157,8 @@ class Selection:
         if self.variant is None:
             return {"systems": {n: str(p) for n, p in self.systems.items()}}
         return {"variant": self.variant,
-                "fmus": _shown(VARIANTS[self.variant].fmu_dir),
+                "fmus": shown(VARIANTS[self.variant].fmu_dir),
                 "swapped": self.swaps, "notes": self.notes}
-
-
-def _shown(path: Path) -> str:
-    path = Path(path).resolve()
-    return str(path.relative_to(PROJECT_ROOT)) if path.is_relative_to(PROJECT_ROOT) \
-        else str(path)
 
 
 def check_variant_option(variant: str | None, ssp_files, swaps) -> None:

@@ -46,8 +46,8 @@ from auvmslib.interface import (CONFIGURATIONS, CONNECTIONS, CONTROLLER_COMPONEN
                                 system_components)
 
 from orchestration.errors import SspBuildError, SspError
-from orchestration.paths import (FMU_DIR, NATIVE_FMU_DIR, PARAMETER_SET_DIR, PROJECT_ROOT,
-                                 SSP_DIR)
+from orchestration.paths import (FMU_DIR, NATIVE_FMU_DIR, PARAMETER_SET_DIR, SSP_DIR,
+                                 shown)
 from orchestration.paths import system_name as registry_system_name
 from orchestration.ssp.format import (BASE_UNIT_KEYS, DEFAULT_SSD, FMU_COMPONENT_TYPE, NS,
                                       OMS_ANNOTATION_TYPE, OSP_ANNOTATION_TYPE, base_unit,
@@ -136,8 +136,7 @@ def _read_parameter_set(source: ParameterSetSource, description,
     """Check one .ssv against the schema and the FMU; returns its parameter names, the names
     left out and the set's document. A parameter the FMU lacks is an error, unless the FMU is
     `foreign` (a user's, for a component of the contract): then it is left out of the set."""
-    what = str(source.path.relative_to(PROJECT_ROOT)) \
-        if source.path.is_relative_to(PROJECT_ROOT) else str(source.path)
+    what = shown(source.path)
     try:
         root = etree.parse(str(source.path)).getroot()
         validate_against_schema(root, "ssv", what)
